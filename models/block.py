@@ -1,0 +1,204 @@
+"""A causal block: the one shape every model here takes before it becomes an FMU.
+
+A :class:`Block` is a discrete-time system over a fixed communication step:
+
+* ``init(t, u, p) -> x0``: state at the start time (may read the inputs),
+* ``step(t, x, u, p, h) -> x_next``: one integration step of length ``h``,
+* ``output(t, x, u, p) -> y``: outputs at any instant (before the first step too).
+
+The inputs ``u`` are held constant over a communication step (zero-order hold), as an
+FMI 2.0 Co-Simulation master gives them. A communication step ``H`` longer than
+``max_step`` is cut into ``n = ceil(H / max_step)`` equal steps; :func:`substeps` is
+that rule and the C wrapper in ``fmus/`` implements the very same one, so that the
+generated C and the Python reference agree to rounding.
+
+Nothing here knows about FMI; ``fmus/`` maps a Block to an FMU, and the direct
+feedthrough it declares is read off the sparsity of ``d output / d u``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["Variable", "Block", "substeps", "SUBSTEP_TOLERANCE"]
+
+#: Relative slack in the sub-step count so that H = k * max_step gives k, not k + 1.
+SUBSTEP_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class Variable:
+    """A named scalar of a block: parameter, input, output or state.
+
+    Parameters
+    ----------
+    name : str
+        Identifier, unique within the block (FMI variable name).
+    unit : str
+        SI unit in FMI notation (``"rad"``, ``"rad/s"``, ``"N.m"``, ``"kg.m2"``,
+        ``"V"``, ``"s"``, ``"Hz"``, ``"1"`` for dimensionless).
+    description : str
+        One sentence for people.
+    start : float
+        Default (parameters, inputs) or initial guess (outputs, states).
+    min, max : float or None
+        Valid range, inclusive. Out-of-range parameters fail initialisation.
+    display_unit : str or None
+        Unit people read it in (``"deg"`` for angles); SI stays at the boundary.
+    type : {"Real", "Integer"}
+        Integer parameters select variants; inside the models they are reals.
+    """
+
+    name: str
+    unit: str
+    description: str
+    start: float = 0.0
+    min: float | None = None
+    max: float | None = None
+    display_unit: str | None = None
+    type: str = "Real"
+
+    def __post_init__(self):
+        if not self.name.isidentifier():
+            raise ValueError(f"variable name {self.name!r} is not an identifier")
+        if self.type not in ("Real", "Integer"):
+            raise ValueError(f"{self.name}: type must be Real or Integer, not {self.type!r}")
+        lo = -math.inf if self.min is None else self.min
+        hi = math.inf if self.max is None else self.max
+        if not lo <= self.start <= hi:
+            raise ValueError(f"{self.name}: start {self.start} outside [{lo}, {hi}]")
+
+    def in_range(self, value: float) -> bool:
+        """True when ``value`` is finite and inside ``[min, max]``."""
+        if not math.isfinite(value):
+            return False
+        if self.min is not None and value < self.min:
+            return False
+        if self.max is not None and value > self.max:
+            return False
+        return True
+
+
+def substeps(H: float, max_step: float) -> int:
+    """Number of equal integration steps a communication step ``H`` is cut into."""
+    return max(1, math.ceil(H / max_step - SUBSTEP_TOLERANCE))
+
+
+@dataclass(frozen=True)
+class Block:
+    """A discrete-time causal model given as CasADi functions (see module docstring).
+
+    Parameters
+    ----------
+    name : str
+        Model identifier (the FMU's ``modelName`` and ``modelIdentifier``).
+    description : str
+        One paragraph for people.
+    parameters, inputs, outputs, states : tuple of Variable
+        The block's scalars, in the order of the CasADi function arguments.
+    init, step, output : casadi.Function
+        ``init(t, u, p) -> x0``, ``step(t, x, u, p, h) -> x_next``,
+        ``output(t, x, u, p) -> y``; dense column vectors.
+    max_step : float
+        Longest integration step [s]; longer communication steps are sub-stepped.
+    version : str
+        Model version, written into the FMU.
+    """
+
+    name: str
+    description: str
+    parameters: tuple[Variable, ...]
+    inputs: tuple[Variable, ...]
+    outputs: tuple[Variable, ...]
+    states: tuple[Variable, ...]
+    init: ca.Function
+    step: ca.Function
+    output: ca.Function
+    max_step: float
+    version: str = "0.1.0"
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self):
+        sizes = {"t": 1, "x": len(self.states), "u": len(self.inputs),
+                 "p": len(self.parameters), "h": 1}
+        expect = {"init": (("t", "u", "p"), len(self.states)),
+                  "step": (("t", "x", "u", "p", "h"), len(self.states)),
+                  "output": (("t", "x", "u", "p"), len(self.outputs))}
+        for fname, (args, n_out) in expect.items():
+            f = getattr(self, fname)
+            if f.n_in() != len(args) or f.n_out() != 1:
+                raise ValueError(f"{self.name}.{fname}: expected {len(args)} inputs "
+                                 f"{args} and one output")
+            for i, a in enumerate(args):
+                if f.size_in(i) != (sizes[a], 1) and not (sizes[a] == 0 and f.numel_in(i) == 0):
+                    raise ValueError(f"{self.name}.{fname}: argument {a} has shape "
+                                     f"{f.size_in(i)}, expected ({sizes[a]}, 1)")
+            if f.numel_out(0) != n_out:
+                raise ValueError(f"{self.name}.{fname}: output has {f.numel_out(0)} "
+                                 f"elements, expected {n_out}")
+        names = [v.name for v in self.parameters + self.inputs + self.outputs]
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise ValueError(f"{self.name}: duplicate variable names {sorted(dup)}")
+        if not self.max_step > 0:
+            raise ValueError(f"{self.name}: max_step must be > 0")
+
+    # -- structure -----------------------------------------------------------------
+
+    def feedthrough(self) -> dict[str, list[str]]:
+        """Inputs each output depends on directly (structural, from the Jacobian)."""
+        if "feedthrough" not in self._cache:
+            sp = self.output.sparsity_jac(2, 0)  # d y / d u
+            dep = {y.name: [] for y in self.outputs}
+            for r, c in zip(*sp.get_triplet()):
+                dep[self.outputs[r].name].append(self.inputs[c].name)
+            for k in dep:
+                dep[k] = [u.name for u in self.inputs if u.name in dep[k]]
+            self._cache["feedthrough"] = dep
+        return self._cache["feedthrough"]
+
+    def default_parameters(self) -> np.ndarray:
+        """Parameter vector of start values."""
+        return np.array([v.start for v in self.parameters], dtype=float)
+
+    def default_inputs(self) -> np.ndarray:
+        """Input vector of start values."""
+        return np.array([v.start for v in self.inputs], dtype=float)
+
+    def parameter_vector(self, **overrides: float) -> np.ndarray:
+        """Parameter vector of start values with named overrides (SI units)."""
+        p = self.default_parameters()
+        index = {v.name: i for i, v in enumerate(self.parameters)}
+        for k, val in overrides.items():
+            if k not in index:
+                raise KeyError(f"{self.name} has no parameter {k!r}")
+            p[index[k]] = val
+        return p
+
+    # -- numeric reference (what the FMU must reproduce) ---------------------------
+
+    def initial_state(self, t: float, u, p) -> np.ndarray:
+        """``init`` evaluated numerically."""
+        return np.asarray(self.init(t, _col(u), _col(p))).ravel()
+
+    def outputs_at(self, t: float, x, u, p) -> np.ndarray:
+        """``output`` evaluated numerically."""
+        return np.asarray(self.output(t, _col(x), _col(u), _col(p))).ravel()
+
+    def do_step(self, t: float, x, u, p, H: float) -> np.ndarray:
+        """Advance the state over one communication step ``H`` (the FMU's doStep)."""
+        n = substeps(H, self.max_step)
+        h = H / n
+        x = _col(x)
+        u, p = _col(u), _col(p)
+        for i in range(n):
+            x = self.step(t + i * h, x, u, p, h)
+        return np.asarray(x).ravel()
+
+
+def _col(v) -> ca.DM:
+    return ca.DM(np.asarray(v, dtype=float).reshape(-1, 1))
