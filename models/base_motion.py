@@ -1,0 +1,62 @@
+"""The ``BaseMotion`` block: vehicle attitude, body rates and angular accelerations.
+
+By default the paper's base disturbance ``q_N = [6 sin(0.63 t), 5 sin(0.75 t),
+3 sin(0.63 t)]`` deg, read as (roll, pitch, yaw). Body rates follow from the Euler
+rates through the ZYX kinematics ``w = E(roll, pitch) d(roll, pitch, yaw)/dt`` and the
+angular accelerations are their exact time derivative (AD), so the three outputs
+are consistent to rounding.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from . import kinematics as kin
+from .block import Block, Variable
+from .parameters import BASE_MOTION
+
+__all__ = ["base_motion_block", "euler_angles"]
+
+
+def euler_angles(t, P):
+    """``(roll, pitch, yaw)`` at time ``t`` [rad]: sinusoids plus a heading offset."""
+    def axis(name):
+        return P[f"{name}_amplitude"] * ca.sin(P[f"{name}_frequency"] * t + P[f"{name}_phase"])
+    return ca.vertcat(axis("roll"), axis("pitch"), P["heading"] + axis("yaw"))
+
+
+def base_motion_block() -> Block:
+    """Build the ``BaseMotion`` block (no inputs, no state: a function of time)."""
+    t, h = ca.SX.sym("t"), ca.SX.sym("h")
+    x, u = ca.SX.sym("x", 0), ca.SX.sym("u", 0)
+    p = ca.SX.sym("p", len(BASE_MOTION))
+    P = {v.name: p[i] for i, v in enumerate(BASE_MOTION)}
+
+    e = euler_angles(t, P)
+    de = ca.jacobian(e, t)
+    w = ca.mtimes(kin.euler_rates_to_body(e), de)
+    dw = ca.jacobian(w, t)
+    output = ca.Function("output", [t, x, u, p], [ca.vertcat(e, w, dw)],
+                         ["t", "x", "u", "p"], ["y"])
+    empty = ca.SX(0, 1)
+    names = [("roll", "rad", "Vehicle roll (ZYX Euler).", "deg"),
+             ("pitch", "rad", "Vehicle pitch (ZYX Euler).", "deg"),
+             ("yaw", "rad", "Vehicle yaw (ZYX Euler).", "deg"),
+             ("wx", "rad/s", "Body rate about x (forward).", "deg/s"),
+             ("wy", "rad/s", "Body rate about y (right).", "deg/s"),
+             ("wz", "rad/s", "Body rate about z (down).", "deg/s"),
+             ("dwx", "rad/s2", "Body angular acceleration about x.", None),
+             ("dwy", "rad/s2", "Body angular acceleration about y.", None),
+             ("dwz", "rad/s2", "Body angular acceleration about z.", None)]
+    return Block(
+        name="BaseMotion",
+        description=("Vehicle stand-in: sinusoidal roll, pitch and yaw (the paper's q_N "
+                     "by default) with consistent body rates and angular accelerations."),
+        parameters=BASE_MOTION, inputs=(),
+        outputs=tuple(Variable(n, un, d, display_unit=du) for n, un, d, du in names),
+        states=(),
+        init=ca.Function("init", [t, u, p], [empty], ["t", "u", "p"], ["x0"]),
+        step=ca.Function("step", [t, x, u, p, h], [empty], ["t", "x", "u", "p", "h"],
+                         ["x_next"]),
+        output=output, max_step=1.0,
+    )

@@ -1,0 +1,116 @@
+"""The ``RfBeacon`` block: antenna main lobe and beacon receiver.
+
+The gain toward the satellite follows from the true pointing error ``theta`` (the
+angle between the boresight and the satellite line of sight):
+
+* Gaussian fit (``pattern = 0``): ``G_dB = -12 (theta / HPBW)^2`` with
+  ``HPBW = beamwidth_factor * lambda / D`` (70 deg * lambda / D = 1.75 deg at 12 GHz
+  for 1 m), the usual fit of a tapered reflector's main lobe;
+* Airy (``pattern = 1``): ``G = (2 J1(u) / u)^2``, ``u = pi D sin(theta) / lambda``, the
+  uniform aperture (HPBW = 58.9 deg * lambda / D). Evaluated up to the second null
+  (u = 7.0156), beyond which every lobe lies below the receiver's 20 dB range.
+
+The receiver maps the level linearly in dB to volts, ``v_max + v_per_db * G_dB``,
+adds optional white noise and passes a first-order detector low-pass; the output is
+clamped to ``[0, v_max]``. Noise comes from a Park-Miller generator carried in the
+state, exact in double precision, so C and Python draw the same numbers.
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+
+from . import kinematics as kin
+from .block import Block, Variable
+from .parameters import BEACON, SPEED_OF_LIGHT
+
+__all__ = ["beacon_block", "gain_db", "airy_amplitude", "receiver_volts",
+           "park_miller", "PM_MODULUS", "AIRY_LAST_U"]
+
+PM_MODULUS = 2147483647.0  # 2^31 - 1
+PM_MULTIPLIER = 16807.0
+#: Second null of 2 J1(u)/u; the pattern is floored there (all lobes beyond < -20 dB).
+AIRY_LAST_U = 7.015586669815619
+_AIRY_TERMS = 22  # series terms: truncation < 1e-16 for u <= AIRY_LAST_U
+_GAIN_FLOOR_DB = -100.0
+
+
+def airy_amplitude(u):
+    """``2 J1(u) / u`` by its power series (CasADi-friendly, no Bessel primitive)."""
+    x = (u / 2) ** 2
+    # Horner over sum_k (-1)^k x^k / (k! (k+1)!)
+    coeffs = [(-1) ** k / (math.factorial(k) * math.factorial(k + 1))
+              for k in range(_AIRY_TERMS)]
+    acc = coeffs[-1]
+    for c in reversed(coeffs[:-1]):
+        acc = acc * x + c
+    return acc
+
+
+def gain_db(theta, P):
+    """Main-lobe gain relative to boresight [dB] at pointing error ``theta`` [rad]."""
+    wavelength = SPEED_OF_LIGHT / P["frequency"]
+    hpbw = P["beamwidth_factor"] * wavelength / P["diameter"]
+    gaussian = -12.0 * (theta / hpbw) ** 2
+    u = ca.fmin(math.pi * P["diameter"] * ca.sin(theta) / wavelength, AIRY_LAST_U)
+    airy = 10.0 * ca.log10(ca.fmax(airy_amplitude(u) ** 2, 10 ** (_GAIN_FLOOR_DB / 10)))
+    return ca.if_else(P["pattern"] >= 0.5, airy, gaussian)
+
+
+def receiver_volts(level_db, P):
+    """Noise-free receiver output [V] for a level relative to boresight [dB]."""
+    return P["v_max"] + P["v_per_db"] * level_db
+
+
+def park_miller(s):
+    """Next state of the minimal-standard generator ``s -> 16807 s mod (2^31 - 1)``."""
+    return ca.fmod(PM_MULTIPLIER * s, PM_MODULUS)
+
+
+def beacon_block() -> Block:
+    """Build the ``RfBeacon`` block."""
+    t, h = ca.SX.sym("t"), ca.SX.sym("h")
+    los = ca.SX.sym("u", 3)
+    x = ca.SX.sym("x", 2)  # detector output [V], generator state
+    p = ca.SX.sym("p", len(BEACON))
+    P = {v.name: p[i] for i, v in enumerate(BEACON)}
+
+    sat = kin.unit_vector(P["sat_az"], P["sat_el"])
+    theta = kin.angle_between(los, sat)
+    clean = receiver_volts(gain_db(theta, P), P)
+
+    # Exact discretisation of the detector pole; the input noise is scaled so the
+    # output noise has RMS noise_rms whatever the step: var_out = (1-a)/(1+a) var_in.
+    a = ca.exp(-h / P["tau_detector"])
+    s1 = park_miller(x[1])
+    s2 = park_miller(s1)
+    u1, u2 = s1 / PM_MODULUS, s2 / PM_MODULUS
+    normal = ca.sqrt(-2.0 * ca.log(u1)) * ca.cos(2.0 * math.pi * u2)
+    noise = P["noise_rms"] * ca.sqrt((1 + a) / (1 - a)) * normal
+    v_next = a * x[0] + (1 - a) * (clean + noise)
+    step = ca.Function("step", [t, x, los, p, h], [ca.vertcat(v_next, s2)],
+                       ["t", "x", "u", "p", "h"], ["x_next"])
+    init = ca.Function("init", [t, los, p], [ca.vertcat(clean, P["seed"])],
+                       ["t", "u", "p"], ["x0"])
+    rf = ca.fmin(ca.fmax(x[0], 0.0), P["v_max"])
+    output = ca.Function("output", [t, x, los, p], [ca.vertcat(rf, theta)],
+                         ["t", "x", "u", "p"], ["y"])
+    return Block(
+        name="RfBeacon",
+        description=("Ku-band beacon seen through a 1 m reflector's main lobe and a "
+                     "0-10 V beacon receiver (linear in dB, detector low-pass, optional "
+                     "noise); also the true pointing error."),
+        parameters=BEACON,
+        inputs=(Variable("los_n", "1", "Boresight unit vector in NED, north.", 1.0),
+                Variable("los_e", "1", "Boresight unit vector in NED, east."),
+                Variable("los_d", "1", "Boresight unit vector in NED, down.")),
+        outputs=(Variable("rf", "V", "Beacon receiver output (10 V on the peak)."),
+                 Variable("pointing_error", "rad", "True angle between boresight and "
+                          "satellite line of sight.", display_unit="deg")),
+        states=(Variable("x_detector", "V", "Detector low-pass output (unclamped)."),
+                Variable("x_rng", "1", "Park-Miller generator state.", 1.0)),
+        init=init, step=step, output=output,
+        max_step=1.0,  # exact discretisation: no sub-steps needed
+    )

@@ -1,0 +1,27 @@
+"""The built-in blocks by name: what ``fmus/`` builds and scenarios refer to."""
+
+from __future__ import annotations
+
+from typing import Callable
+
+from .base_motion import base_motion_block
+from .beacon import beacon_block
+from .block import Block
+from .gimbal import gimbal_block
+
+__all__ = ["BLOCKS", "get_block"]
+
+#: Block name (= FMU model identifier) -> factory.
+BLOCKS: dict[str, Callable[[], Block]] = {
+    "BaseMotion": base_motion_block,
+    "SotmGimbal": gimbal_block,
+    "RfBeacon": beacon_block,
+}
+
+
+def get_block(name: str) -> Block:
+    """Build the block called ``name``; KeyError naming the known ones otherwise."""
+    try:
+        return BLOCKS[name]()
+    except KeyError:
+        raise KeyError(f"no built-in block {name!r}; known: {', '.join(BLOCKS)}") from None

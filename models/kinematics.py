@@ -1,0 +1,220 @@
+"""Kinematics of the three-axis SOTM antenna (paper Sec. II-A, Table I, eqs 1-6).
+
+Frames: ``n`` is the vehicle body frame, North-East-Down when the vehicle is level
+(x forward, y right, z down); ``0..4`` are the Denavit-Hartenberg frames of Table I
+(azimuth, canted-level, elevation, polarisation, end effector); ``t`` is the
+end frame whose x axis is the boresight.
+
+Every function is written with CasADi operations, so it takes numbers, ``DM``, ``SX``
+or ``MX`` alike and returns the same kind (floats come back as ``DM``). For plain
+numpy use, the ``*_np`` helpers at the bottom wrap the same expressions.
+
+Joint angles are the actuated ones, ``q = (q_az, q_cl, q_el)`` [rad]; the
+polarisation ``q_pol`` is an optional fourth angle (0 unless given).
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+__all__ = [
+    "BETA", "dh_transform", "dh_table", "link_transforms", "forward_kinematics",
+    "T_N0", "T_4T", "rotation_nb", "boresight", "boresight_ned", "direction_az_el",
+    "unit_vector", "equivalent_az_el", "inverse_kinematics", "look_rotation",
+    "angle_between", "euler_rates_to_body", "forward_kinematics_np",
+    "boresight_ned_np", "inverse_kinematics_np", "equivalent_az_el_np",
+]
+
+#: Cant angle of the canted-level axis, beta = 30 deg (Table I, eq 4: a = cos, b = sin).
+BETA = math.radians(30.0)
+
+#: Base frame, eq (2): vehicle body (NED-aligned) -> DH frame 0.
+T_N0 = ca.DM([[0, 1, 0, 0], [-1, 0, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
+
+#: End frame, eq (3): end effector frame 4 -> boresight frame t.
+T_4T = ca.DM([[0, 0, 1, 0], [0, 1, 0, 0], [-1, 0, 0, 0], [0, 0, 0, 1]])
+
+
+def dh_transform(theta, d, a, alpha):
+    """Standard DH link transform ``Rz(theta) Tz(d) Tx(a) Rx(alpha)`` (4x4)."""
+    ct, st = ca.cos(theta), ca.sin(theta)
+    cal, sal = ca.cos(alpha), ca.sin(alpha)
+    return ca.vertcat(
+        ca.horzcat(ct, -st * cal, st * sal, a * ct),
+        ca.horzcat(st, ct * cal, -ct * sal, a * st),
+        ca.horzcat(0, sal, cal, d),
+        ca.horzcat(0, 0, 0, 1),
+    )
+
+
+def dh_table(q, q_pol=0.0, l1=0.0, l2=0.0, beta=BETA):
+    """Rows ``(theta, d, a, alpha)`` of Table I for joint angles ``q``.
+
+    Parameters
+    ----------
+    q : 3-vector
+        ``(q_az, q_cl, q_el)`` [rad].
+    q_pol : scalar
+        Polarisation angle [rad].
+    l1, l2 : scalar
+        Offsets of the canted-level centre and of the end effector along the
+        azimuth and polarisation axes [m] (``d_1 = -l1``, ``d_4 = -l2``).
+    beta : float
+        Cant angle [rad].
+    """
+    half_pi = math.pi / 2
+    return [
+        (q[0], -l1, 0.0, half_pi - beta),
+        (q[1] + half_pi, 0.0, 0.0, half_pi),
+        (-q[2] + beta, 0.0, 0.0, -half_pi),
+        (-q_pol, -l2, 0.0, 0.0),
+    ]
+
+
+def link_transforms(q, q_pol=0.0, l1=0.0, l2=0.0):
+    """Transforms ``T_n^i`` of the DH frames 1..4 in the vehicle frame ``n``."""
+    T = T_N0
+    out = []
+    for row in dh_table(q, q_pol, l1, l2):
+        T = ca.mtimes(T, dh_transform(*row))
+        out.append(T)
+    return out
+
+
+def forward_kinematics(q, q_pol=0.0, l1=0.0, l2=0.0):
+    """``T_n^t`` of eq (1): boresight frame in the vehicle frame (4x4)."""
+    return ca.mtimes(link_transforms(q, q_pol, l1, l2)[-1], T_4T)
+
+
+def rotation_nb(roll, pitch, yaw):
+    """Vehicle attitude as ``R = Rz(yaw) Ry(pitch) Rx(roll)`` (ZYX Euler, body -> NED)."""
+    cr, sr = ca.cos(roll), ca.sin(roll)
+    cp, sp = ca.cos(pitch), ca.sin(pitch)
+    cy, sy = ca.cos(yaw), ca.sin(yaw)
+    return ca.vertcat(
+        ca.horzcat(cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+        ca.horzcat(sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+        ca.horzcat(-sp, cp * sr, cp * cr),
+    )
+
+
+def boresight(q, q_pol=0.0):
+    """Boresight unit vector in the vehicle frame: first column of ``R_n^t``."""
+    return forward_kinematics(q, q_pol)[0:3, 0]
+
+
+def boresight_ned(q, attitude, q_pol=0.0):
+    """Boresight unit vector in NED for joint angles ``q`` and vehicle ``attitude``.
+
+    ``attitude = (roll, pitch, yaw)`` [rad]; the vehicle rotates the base frame:
+    ``R_ned^t = R_nb(roll, pitch, yaw) R_n^t(q)``.
+    """
+    return ca.mtimes(rotation_nb(attitude[0], attitude[1], attitude[2]),
+                     boresight(q, q_pol))
+
+
+def direction_az_el(v):
+    """Azimuth (from North, towards East) and elevation (above the horizon) of ``v``."""
+    az = ca.atan2(v[1], v[0])
+    el = ca.atan2(-v[2], ca.sqrt(v[0] ** 2 + v[1] ** 2))
+    return az, el
+
+
+def unit_vector(az, el):
+    """NED unit vector of a direction given by azimuth and elevation [rad]."""
+    return ca.vertcat(ca.cos(el) * ca.cos(az), ca.cos(el) * ca.sin(az), -ca.sin(el))
+
+
+def equivalent_az_el(q):
+    """The paper's equivalent azimuth/elevation (Fig. 5): FK of the joints alone.
+
+    Vehicle attitude is left out on purpose: the paper plots the direction the joints
+    command in the vehicle frame, not the true look direction.
+    """
+    return direction_az_el(boresight(q))
+
+
+def inverse_kinematics(R, beta=BETA):
+    """Eqs (4)-(6): joint angles for a desired rotation ``R`` with ``q_cl = 0``.
+
+    Parameters
+    ----------
+    R : 3x3 (or 4x4, the rotation part is used)
+        Desired ``R_n^t`` in the vehicle frame.
+
+    Returns
+    -------
+    q_az, q_el, q_pol
+        Azimuth, elevation and polarisation [rad], the negative root of eq (4)
+        (the elevation branch with the dish above the canted-level axis).
+    """
+    a, b = math.cos(beta), math.sin(beta)  # 0.866 and 0.5 in the paper
+    c = -R[2, 0]
+    q_el = ca.atan2(a, b) + ca.atan2(-ca.sqrt(ca.fmax(a * a + b * b - c * c, 0.0)), c) + beta
+    d = a * ca.cos(q_el - beta) - b * ca.sin(q_el - beta)
+    q_az = ca.atan2(R[1, 0] / d, R[0, 0] / d)
+    q_pol = ca.atan2(R[2, 1] / d, R[2, 2] / d)
+    return q_az, q_el, q_pol
+
+
+def look_rotation(az, el):
+    """``R_n^t`` of the look direction ``(az, el)`` with zero canted-level and polarisation."""
+    return forward_kinematics(ca.vertcat(az, 0, el))[0:3, 0:3]
+
+
+def angle_between(u, v):
+    """Angle between two vectors [rad], accurate for small angles (atan2 form)."""
+    return ca.atan2(ca.norm_2(ca.cross(u, v)), ca.dot(u, v))
+
+
+def euler_rates_to_body(attitude):
+    """Matrix ``E`` with ``omega_body = E(roll, pitch) d(roll, pitch, yaw)/dt`` (ZYX)."""
+    roll, pitch = attitude[0], attitude[1]
+    cr, sr = ca.cos(roll), ca.sin(roll)
+    cp, sp = ca.cos(pitch), ca.sin(pitch)
+    return ca.vertcat(
+        ca.horzcat(1, 0, -sp),
+        ca.horzcat(0, cr, sr * cp),
+        ca.horzcat(0, -sr, cr * cp),
+    )
+
+
+# -- numpy helpers: the same expressions, compiled once -------------------------------
+
+@lru_cache(maxsize=None)
+def _numeric():
+    q = ca.SX.sym("q", 3)
+    att = ca.SX.sym("att", 3)
+    R = ca.SX.sym("R", 3, 3)
+    pol = ca.SX.sym("pol")
+    az_eq, el_eq = equivalent_az_el(q)
+    return {
+        "fk": ca.Function("fk", [q, pol], [forward_kinematics(q, pol)]),
+        "los": ca.Function("los", [q, att], [boresight_ned(q, att)]),
+        "ik": ca.Function("ik", [R], [ca.vertcat(*inverse_kinematics(R))]),
+        "eq": ca.Function("eq", [q], [ca.vertcat(az_eq, el_eq)]),
+    }
+
+
+def forward_kinematics_np(q, q_pol=0.0) -> np.ndarray:
+    """``T_n^t`` (4x4 numpy) for joint angles ``q`` [rad]."""
+    return np.array(_numeric()["fk"](np.asarray(q, float), q_pol))
+
+
+def boresight_ned_np(q, attitude=(0.0, 0.0, 0.0)) -> np.ndarray:
+    """Boresight in NED (numpy 3-vector) for joints ``q`` and vehicle ``attitude``."""
+    return np.array(_numeric()["los"](np.asarray(q, float), np.asarray(attitude, float))).ravel()
+
+
+def inverse_kinematics_np(R) -> np.ndarray:
+    """``(q_az, q_el, q_pol)`` [rad] of eqs (4)-(6) for a 3x3 rotation (numpy)."""
+    return np.array(_numeric()["ik"](np.asarray(R, float)[:3, :3])).ravel()
+
+
+def equivalent_az_el_np(q) -> np.ndarray:
+    """``(az_eq, el_eq)`` [rad] of the joints ``q`` (numpy)."""
+    return np.array(_numeric()["eq"](np.asarray(q, float))).ravel()

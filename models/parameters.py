@@ -1,0 +1,142 @@
+"""Every parameter of every block, in one place: unit, description, default, range.
+
+Units are SI at the boundary; ``display_unit="deg"`` marks angles people read in
+degrees. The paper's values are used where it gives them (gains, the disturbance
+q_N, the satellite direction, the 1 m Ku-band reflector, the 0-10 V beacon
+receiver). Its mechanical numbers come from an unpublished thesis [12], so the
+gimbal's are chosen for a plausible 1 m Ku-band pedestal; the reasoning is below,
+next to each group.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .block import Variable
+
+__all__ = ["GIMBAL", "BEACON", "BASE_MOTION", "SPEED_OF_LIGHT", "STANDARD_GRAVITY",
+           "by_name"]
+
+DEG = math.pi / 180.0
+SPEED_OF_LIGHT = 299_792_458.0  # m/s
+STANDARD_GRAVITY = 9.80665       # m/s2
+
+_PI = math.pi
+
+
+def _angle(name, description, start_deg, lo_deg, hi_deg):
+    return Variable(name, "rad", description, start_deg * DEG, lo_deg * DEG, hi_deg * DEG,
+                    display_unit="deg")
+
+
+# -- SotmGimbal ------------------------------------------------------------------------
+#
+# A 1 m Ku-band pedestal under a radome, moving mass ~35 kg:
+# * elevation assembly (link 3): a 1 m carbon/aluminium reflector (~6 kg; a disc of
+#   radius 0.5 m has 0.375 kg.m2 about a diameter), feed, OMT, LNB and BUC on the boom
+#   (~5 kg), counterweights behind the dish (~4 kg) for mass stabilisation: 15 kg,
+#   ~2 kg.m2 about the elevation and cross axes, ~1 kg.m2 about the boresight;
+# * canted-level yoke with the elevation motor (link 2): 8 kg, 0.3-0.5 kg.m2;
+# * azimuth turntable with the canted-level motor, slip ring, IMU and ACU (link 1):
+#   12 kg, axisymmetric about the azimuth axis, 0.9 kg.m2 axial, 0.6 kg.m2 radial.
+# With the paper's PD part (Kv = 20, Kv lambda = 100) this gives closed-loop natural
+# frequencies of 4-7 rad/s and damping 0.45-0.7: a sane servo, which the paper's
+# gains imply. Friction: grease-lubricated bearings and spur/harmonic stages, viscous
+# 0.5-0.8 N.m.s/rad and Coulomb 0.3-0.4 N.m, with tanh smoothing below 2 mrad/s.
+# Residual imbalance: 2 mm of the elevation assembly's centre of mass along the
+# boresight (0.3 N.m of gravity torque at the horizon), as balancing leaves it.
+
+GIMBAL = (
+    _angle("q0_az", "Initial azimuth joint angle.", 0.0, -360.0, 360.0),
+    _angle("q0_cl", "Initial canted-level joint angle.", 0.0, -30.0, 30.0),
+    _angle("q0_el", "Initial elevation joint angle.", 45.0, -30.0, 120.0),
+    Variable("l1", "m", "Canted-level centre above the azimuth bearing (DH d1 = -l1).",
+             0.15, 0.0, 1.0),
+    Variable("l2", "m", "End effector offset along the polarisation axis (DH d4 = -l2).",
+             0.10, 0.0, 1.0),
+    Variable("m1", "kg", "Mass of the azimuth turntable (link 1).", 12.0, 0.0, 200.0),
+    Variable("I1_axial", "kg.m2", "Turntable inertia about the azimuth axis.", 0.9, 0.0, 50.0),
+    Variable("I1_radial", "kg.m2", "Turntable inertia about a radial axis.", 0.6, 0.0, 50.0),
+    Variable("m2", "kg", "Mass of the canted-level yoke (link 2).", 8.0, 0.0, 200.0),
+    Variable("I2_x", "kg.m2", "Yoke inertia about DH x2.", 0.4, 0.0, 50.0),
+    Variable("I2_y", "kg.m2", "Yoke inertia about DH y2 (the canted-level axis).",
+             0.5, 0.0, 50.0),
+    Variable("I2_z", "kg.m2", "Yoke inertia about DH z2 (the elevation axis).", 0.3, 0.0, 50.0),
+    Variable("m3", "kg", "Mass of the elevation assembly: reflector, feed, RF (link 3).",
+             15.0, 0.0, 200.0),
+    Variable("I3_x", "kg.m2", "Elevation assembly inertia about DH x3 (cross axis).",
+             2.0, 0.0, 50.0),
+    Variable("I3_y", "kg.m2", "Elevation assembly inertia about DH y3 (the elevation axis).",
+             2.0, 0.0, 50.0),
+    Variable("I3_z", "kg.m2", "Elevation assembly inertia about DH z3 (the boresight).",
+             1.0, 0.0, 50.0),
+    Variable("c1_z", "m", "Turntable centre of mass along the azimuth axis (imbalance).",
+             0.0, -0.1, 0.1),
+    Variable("c2_x", "m", "Yoke centre of mass along DH x2 (imbalance).", 0.0, -0.1, 0.1),
+    Variable("c3_x", "m", "Elevation assembly centre of mass along DH x3 (imbalance).",
+             0.0, -0.1, 0.1),
+    Variable("c3_z", "m", "Elevation assembly centre of mass along the boresight axis z3 "
+             "(imbalance).", 0.002, -0.1, 0.1),
+    Variable("b_az", "N.m.s/rad", "Viscous friction, azimuth.", 0.8, 0.0, 100.0),
+    Variable("b_cl", "N.m.s/rad", "Viscous friction, canted-level.", 0.5, 0.0, 100.0),
+    Variable("b_el", "N.m.s/rad", "Viscous friction, elevation.", 0.6, 0.0, 100.0),
+    Variable("fc_az", "N.m", "Coulomb friction, azimuth.", 0.4, 0.0, 100.0),
+    Variable("fc_cl", "N.m", "Coulomb friction, canted-level.", 0.3, 0.0, 100.0),
+    Variable("fc_el", "N.m", "Coulomb friction, elevation.", 0.3, 0.0, 100.0),
+    Variable("v_coulomb", "rad/s", "Speed below which Coulomb friction is smoothed "
+             "(tanh(dq / v_coulomb)).", 2e-3, 1e-5, 1.0),
+    Variable("tau_d_az", "N.m", "Constant disturbance torque tau_d, azimuth.", 0.0, -50.0, 50.0),
+    Variable("tau_d_cl", "N.m", "Constant disturbance torque tau_d, canted-level.",
+             0.0, -50.0, 50.0),
+    Variable("tau_d_el", "N.m", "Constant disturbance torque tau_d, elevation.",
+             0.0, -50.0, 50.0),
+    Variable("g", "m/s2", "Gravitational acceleration.", STANDARD_GRAVITY, 0.0, 30.0),
+)
+
+# -- RfBeacon --------------------------------------------------------------------------
+#
+# Ku-band beacons sit at 11.2-12.75 GHz; 12 GHz gives lambda = 25 mm and, with the
+# usual tapered illumination, HPBW = 70 lambda/D = 1.75 deg for D = 1 m. The uniform
+# aperture (Airy) limit is 58.9 lambda/D = 1.46 deg. ACUs map the beacon receiver's
+# level linearly in dB to 0-10 V, typically 0.5 V/dB (20 dB of range); the detector
+# is a first-order low-pass of ~10 ms.
+
+BEACON = (
+    _angle("sat_az", "True satellite azimuth in NED.", 160.6, -360.0, 360.0),
+    _angle("sat_el", "True satellite elevation above the horizon.", 40.7, -10.0, 90.0),
+    Variable("frequency", "Hz", "Beacon frequency.", 12e9, 1e9, 50e9),
+    Variable("diameter", "m", "Reflector diameter.", 1.0, 0.1, 10.0),
+    Variable("pattern", "1", "Main-lobe model: 0 Gaussian fit, 1 Airy (2 J1(u)/u)^2 of "
+             "a uniform aperture.", 0, 0, 1, type="Integer"),
+    Variable("beamwidth_factor", "1", "Gaussian fit: HPBW = beamwidth_factor * lambda / D "
+             "[rad]; 70 deg = 1.2217.", 70.0 * DEG, 0.5, 2.0),
+    Variable("v_max", "V", "Receiver output on boresight (the maximum).", 10.0, 0.0, 10.0),
+    Variable("v_per_db", "V/dB", "Receiver slope.", 0.5, 0.01, 10.0),
+    Variable("noise_rms", "V", "RMS of white noise on the detector output.", 0.0, 0.0, 2.0),
+    Variable("tau_detector", "s", "Detector low-pass time constant.", 0.01, 1e-4, 10.0),
+    Variable("seed", "1", "Noise generator seed (Park-Miller).", 1, 1, 2147483646,
+             type="Integer"),
+)
+
+# -- BaseMotion ------------------------------------------------------------------------
+#
+# The paper's base disturbance q_N = [6 sin(0.63 t), 5 sin(0.75 t), 3 sin(0.63 t)] deg,
+# read as the vehicle's (roll, pitch, yaw); a heading offset turns the vehicle.
+
+BASE_MOTION = (
+    _angle("roll_amplitude", "Roll amplitude.", 6.0, 0.0, 90.0),
+    Variable("roll_frequency", "rad/s", "Roll angular frequency.", 0.63, 0.0, 100.0),
+    _angle("roll_phase", "Roll phase.", 0.0, -360.0, 360.0),
+    _angle("pitch_amplitude", "Pitch amplitude.", 5.0, 0.0, 80.0),
+    Variable("pitch_frequency", "rad/s", "Pitch angular frequency.", 0.75, 0.0, 100.0),
+    _angle("pitch_phase", "Pitch phase.", 0.0, -360.0, 360.0),
+    _angle("yaw_amplitude", "Yaw amplitude.", 3.0, 0.0, 180.0),
+    Variable("yaw_frequency", "rad/s", "Yaw angular frequency.", 0.63, 0.0, 100.0),
+    _angle("yaw_phase", "Yaw phase.", 0.0, -360.0, 360.0),
+    _angle("heading", "Mean heading (yaw offset).", 0.0, -360.0, 360.0),
+)
+
+
+def by_name(variables) -> dict[str, Variable]:
+    """Map name -> Variable for a parameter tuple."""
+    return {v.name: v for v in variables}
