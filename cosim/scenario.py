@@ -1,0 +1,332 @@
+"""Scenario files: one TOML file describing a whole co-simulation experiment.
+
+Format (every key except ``components``, ``experiment.stop`` and
+``experiment.step`` is optional)::
+
+    name = "open_loop_demo"
+    description = "Base motion into the gimbal, the gimbal into the beacon."
+    metrics = ["final_values"]            # names registered in cosim.metrics
+    connections = [
+        "base.* -> gimbal.*",             # every output of base to the same-named input
+        "gimbal.los_n -> beacon.los_n",   # one output to one input
+        "ctrl.tau -> plant.tau [delay]",  # one-step delay: breaks an algebraic loop
+        { from = "a.y", to = "b.u", delay = 1 },   # the same, as a table
+    ]
+
+    [experiment]
+    start = "0 s"
+    stop = "10 s"
+    step = "1 ms"
+    algorithm = "gauss-seidel"            # or "jacobi"
+
+    [components.base]
+    fmu = "BaseMotion"                    # built-in name, or a path to any .fmu
+    rate = 1                              # steps every `rate` base steps
+    parameters = { amplitude_roll = "5 deg" }
+    start = { }                           # start values of unconnected inputs
+
+    [record]
+    variables = ["gimbal.*", "beacon.pointing_error"]   # globs match outputs
+    interval = "10 ms"
+
+    [[cases]]
+    name = "nominal"
+    [[cases]]
+    name = "offset"
+    parameters = { "gimbal.q0_az" = "10 deg" }
+
+Values are numbers (in the variable's own unit) or ``"<number> <unit>"`` strings,
+converted when the scenario is bound to its FMUs (:mod:`cosim.system`). A path in
+``fmu`` is relative to the scenario file. This module only reads and checks the
+shape of the file; it knows nothing of FMUs.
+"""
+
+from __future__ import annotations
+
+import copy
+import re
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .errors import ScenarioError
+from .units import to_seconds
+
+__all__ = ["ComponentSpec", "ConnectionSpec", "Experiment", "Case", "Scenario",
+           "load_scenario", "parse_scenario", "parse_connection", "split_ref",
+           "ALGORITHMS"]
+
+ALGORITHMS = ("gauss-seidel", "jacobi")
+_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+_CONN = re.compile(r"^\s*(\S+)\s*->\s*(\S+)\s*(?:\[\s*(delay)\s*(?:=\s*(\d+)\s*)?\])?\s*$")
+
+
+@dataclass
+class ComponentSpec:
+    """One FMU instance of a scenario.
+
+    Attributes
+    ----------
+    name : str
+        Instance name (an identifier: it prefixes ``name.variable``).
+    fmu : str
+        Built-in model name or path of an ``.fmu`` (relative to ``base_dir``).
+    parameters, start : dict
+        Raw values by variable name (parameters; start values of inputs).
+    rate : int
+        Steps every ``rate`` base communication steps, with step ``rate * h``.
+    """
+
+    name: str
+    fmu: str
+    parameters: dict = field(default_factory=dict)
+    start: dict = field(default_factory=dict)
+    rate: int = 1
+
+    def is_path(self) -> bool:
+        """True when ``fmu`` names a file rather than a built-in model."""
+        return self.fmu.endswith(".fmu") or "/" in self.fmu or "\\" in self.fmu
+
+
+@dataclass(frozen=True)
+class ConnectionSpec:
+    """``src_comp.src_var -> dst_comp.dst_var``; ``*`` vars mean "all same-named"."""
+
+    src_comp: str
+    src_var: str
+    dst_comp: str
+    dst_var: str
+    delay: int = 0
+
+    def __str__(self):
+        tail = " [delay]" if self.delay else ""
+        return f"{self.src_comp}.{self.src_var} -> {self.dst_comp}.{self.dst_var}{tail}"
+
+
+@dataclass
+class Experiment:
+    """Fixed-step experiment: times in seconds."""
+
+    start: float = 0.0
+    stop: float = 1.0
+    step: float = 1e-3
+    algorithm: str = "gauss-seidel"
+
+
+@dataclass
+class Case:
+    """A named run: parameter / start-value overrides keyed ``"comp.var"``."""
+
+    name: str
+    parameters: dict = field(default_factory=dict)
+    description: str = ""
+
+
+@dataclass
+class Scenario:
+    """A whole experiment: components, wiring, timing, recording and cases."""
+
+    name: str
+    components: dict  # name -> ComponentSpec, in listing order
+    connections: list
+    experiment: Experiment
+    record: list = field(default_factory=list)
+    record_interval: float | None = None
+    cases: list = field(default_factory=list)
+    metrics: list = field(default_factory=list)
+    description: str = ""
+    base_dir: Path = field(default_factory=Path.cwd)
+    source: Path | None = None
+
+    def case(self, name: str | None = None) -> Case:
+        """The case called ``name`` (None: the first)."""
+        if name is None:
+            return self.cases[0]
+        for c in self.cases:
+            if c.name == name:
+                return c
+        from .errors import did_you_mean
+        raise ScenarioError(did_you_mean(name, [c.name for c in self.cases],
+                                         f"case of scenario {self.name!r}"))
+
+    def with_experiment(self, stop: float | None = None, step: float | None = None,
+                        algorithm: str | None = None) -> "Scenario":
+        """A copy with experiment overrides (CLI ``--stop-time`` / ``--step``)."""
+        s = copy.deepcopy(self)
+        if stop is not None:
+            s.experiment.stop = float(stop)
+        if step is not None:
+            s.experiment.step = float(step)
+        if algorithm is not None:
+            s.experiment.algorithm = algorithm
+        _check_experiment(s.experiment, self.name)
+        return s
+
+
+def split_ref(ref: str, where: str = "") -> tuple[str, str]:
+    """Split ``"comp.var"`` at the first dot (FMU variable names may contain dots)."""
+    if not isinstance(ref, str) or "." not in ref:
+        raise ScenarioError(f"{where}expected 'component.variable', got {ref!r}")
+    comp, var = ref.split(".", 1)
+    if not comp or not var:
+        raise ScenarioError(f"{where}expected 'component.variable', got {ref!r}")
+    return comp, var
+
+
+def parse_connection(entry, where: str = "connection") -> ConnectionSpec:
+    """A connection from its string (``"a.y -> b.u [delay]"``) or table form."""
+    if isinstance(entry, str):
+        m = _CONN.match(entry)
+        if not m:
+            raise ScenarioError(f"{where}: cannot read {entry!r}; write \"a.y -> b.u\" "
+                                f"or \"a.y -> b.u [delay]\"")
+        src, dst = m.group(1), m.group(2)
+        delay = (int(m.group(4)) if m.group(4) else 1) if m.group(3) else 0
+    elif isinstance(entry, dict):
+        unknown = set(entry) - {"from", "to", "delay"}
+        if unknown or "from" not in entry or "to" not in entry:
+            raise ScenarioError(f"{where}: a table needs keys from, to and optionally delay; "
+                                f"got {sorted(entry)}")
+        src, dst, delay = entry["from"], entry["to"], entry.get("delay", 0)
+        if isinstance(delay, bool):
+            delay = int(delay)
+    else:
+        raise ScenarioError(f"{where}: expected a string or a table, got {entry!r}")
+    if delay not in (0, 1):
+        raise ScenarioError(f"{where}: delay must be 0 or 1 (one communication step), got {delay!r}")
+    sc, sv = split_ref(src, f"{where}: ")
+    dc, dv = split_ref(dst, f"{where}: ")
+    if (sv == "*") != (dv == "*"):
+        raise ScenarioError(f"{where}: '*' must be on both sides ({entry!r})")
+    return ConnectionSpec(sc, sv, dc, dv, int(delay))
+
+
+def _table(doc, key, where, default=None):
+    value = doc.get(key, {} if default is None else default)
+    if not isinstance(value, dict):
+        raise ScenarioError(f"{where}{key} must be a table, got {type(value).__name__}")
+    return value
+
+
+def _check_keys(table: dict, allowed: set, where: str):
+    extra = set(table) - allowed
+    if extra:
+        from .errors import did_you_mean
+        raise ScenarioError(where + did_you_mean(sorted(extra)[0], sorted(allowed), "key"))
+
+
+def _check_experiment(e: Experiment, name: str):
+    if not e.step > 0:
+        raise ScenarioError(f"{name}: experiment.step must be > 0, got {e.step}")
+    if not e.stop > e.start:
+        raise ScenarioError(f"{name}: experiment.stop ({e.stop}) must exceed start ({e.start})")
+    if e.algorithm not in ALGORITHMS:
+        raise ScenarioError(f"{name}: experiment.algorithm must be one of {ALGORITHMS}, "
+                            f"got {e.algorithm!r}")
+
+
+def parse_scenario(doc: dict, base_dir: Path | str = ".", source: Path | None = None,
+                   default_name: str = "scenario") -> Scenario:
+    """Build a :class:`Scenario` from a parsed TOML document.
+
+    Parameters
+    ----------
+    doc : dict
+        The TOML document as ``tomllib`` returns it.
+    base_dir : path
+        Directory that relative FMU paths start from.
+    source : path, optional
+        File the document came from (kept for results metadata).
+    default_name : str
+        Name when the document has none.
+
+    Raises
+    ------
+    ScenarioError
+        On any structural problem, with the offending key named.
+    """
+    _check_keys(doc, {"name", "description", "metrics", "connections", "experiment",
+                      "components", "record", "cases"}, "")
+    name = str(doc.get("name", default_name))
+    comps = {}
+    raw_comps = _table(doc, "components", "")
+    if not raw_comps:
+        raise ScenarioError(f"{name}: no [components]")
+    for cname, c in raw_comps.items():
+        where = f"components.{cname}: "
+        if not _IDENT.match(cname):
+            raise ScenarioError(f"{where}component names must be identifiers")
+        if not isinstance(c, dict):
+            raise ScenarioError(f"{where}must be a table")
+        _check_keys(c, {"fmu", "parameters", "start", "rate"}, where)
+        if "fmu" not in c or not isinstance(c["fmu"], str):
+            raise ScenarioError(f"{where}needs fmu = \"<built-in name or path.fmu>\"")
+        rate = c.get("rate", 1)
+        if not isinstance(rate, int) or isinstance(rate, bool) or rate < 1:
+            raise ScenarioError(f"{where}rate must be an integer >= 1, got {rate!r}")
+        comps[cname] = ComponentSpec(cname, c["fmu"], dict(_table(c, "parameters", where)),
+                                     dict(_table(c, "start", where)), rate)
+    raw_conns = doc.get("connections", [])
+    if not isinstance(raw_conns, list):
+        raise ScenarioError(f"{name}: connections must be an array")
+    conns = [parse_connection(e, f"connections[{i}]") for i, e in enumerate(raw_conns)]
+
+    ex = _table(doc, "experiment", "")
+    _check_keys(ex, {"start", "stop", "step", "algorithm"}, "experiment: ")
+    for k in ("stop", "step"):
+        if k not in ex:
+            raise ScenarioError(f"{name}: experiment.{k} is required")
+    experiment = Experiment(to_seconds(ex.get("start", 0.0), "experiment.start"),
+                            to_seconds(ex["stop"], "experiment.stop"),
+                            to_seconds(ex["step"], "experiment.step"),
+                            str(ex.get("algorithm", "gauss-seidel")).lower())
+    _check_experiment(experiment, name)
+
+    rec = _table(doc, "record", "")
+    _check_keys(rec, {"variables", "interval"}, "record: ")
+    record = rec.get("variables", [])
+    if not isinstance(record, list) or not all(isinstance(r, str) for r in record):
+        raise ScenarioError(f"{name}: record.variables must be an array of 'comp.var' strings")
+    interval = to_seconds(rec["interval"], "record.interval") if "interval" in rec else None
+
+    cases = []
+    for i, c in enumerate(doc.get("cases", [])):
+        if not isinstance(c, dict) or "name" not in c:
+            raise ScenarioError(f"cases[{i}]: needs name = \"...\"")
+        _check_keys(c, {"name", "parameters", "description"}, f"cases[{i}]: ")
+        params = dict(_table(c, "parameters", f"cases[{i}]: "))
+        for ref in params:
+            split_ref(ref, f"cases[{i}] ({c['name']}): ")
+        cases.append(Case(str(c["name"]), params, str(c.get("description", ""))))
+    names = [c.name for c in cases]
+    if len(set(names)) != len(names):
+        raise ScenarioError(f"{name}: case names must be unique, got {names}")
+    if not cases:
+        cases = [Case("default")]
+    metrics = doc.get("metrics", [])
+    if not isinstance(metrics, list) or not all(isinstance(m, str) for m in metrics):
+        raise ScenarioError(f"{name}: metrics must be an array of names")
+    return Scenario(name, comps, conns, experiment, record, interval, cases, metrics,
+                    str(doc.get("description", "")), Path(base_dir), source)
+
+
+def load_scenario(path) -> Scenario:
+    """Read a scenario from a ``.toml`` file (or an ``.ssp`` archive).
+
+    Raises
+    ------
+    ScenarioError
+        Missing file (path named) or invalid TOML (line and column named).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"scenario file not found: {path}")
+    if path.suffix.lower() == ".ssp":
+        from .ssp import read_ssp
+        return read_ssp(path)
+    try:
+        with open(path, "rb") as f:
+            doc = tomllib.load(f)
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError(f"{path}: invalid TOML: {e}") from None
+    return parse_scenario(doc, path.resolve().parent, path.resolve(), path.stem)
