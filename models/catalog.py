@@ -7,6 +7,7 @@ from typing import Callable
 from .base_motion import base_motion_block
 from .beacon import beacon_block
 from .block import Block
+from .excitation import excitation_block
 from .gimbal import gimbal_block
 
 __all__ = ["BLOCKS", "get_block"]
@@ -16,6 +17,7 @@ BLOCKS: dict[str, Callable[[], Block]] = {
     "BaseMotion": base_motion_block,
     "SotmGimbal": gimbal_block,
     "RfBeacon": beacon_block,
+    "Excitation": excitation_block,
 }
 
 
