@@ -440,7 +440,7 @@ static int parametersInRange(Instance *c, const char *function) {
         if (v->kind != KIND_PARAMETER) continue;
         value = c->p[v->index];
         if (!(value >= v->min && value <= v->max)) {
-            LOG_ERROR_(c, "%s: parameter \"%s\" = %.17g is outside its range [%.17g, %.17g].",
+            LOG_ERROR_(c, "%s: parameter \"%s\" = %.15g is outside its range [%.15g, %.15g].",
                        function, v->name, value, v->min, v->max);
             ok = 0;
         }

@@ -1,0 +1,37 @@
+"""Shared fixtures. FMUs are built once per session into a temporary folder.
+
+* ``fmu_blocks``: ``{name: Block}`` of the toy blocks and every catalog block;
+* ``fmu_dir``: the session's FMU folder; ``built_fmus``: ``{name: .fmu path}``;
+* a test taking an ``fmu_name`` argument runs once per FMU.
+"""
+
+import pytest
+
+from models.catalog import BLOCKS
+from tests import toy_blocks
+
+TOY_BLOCKS = {"FirstOrderLag": toy_blocks.first_order_lag, "Gain": toy_blocks.gain,
+              "SineSource": toy_blocks.sine_source}
+FMU_FACTORIES = {**TOY_BLOCKS, **BLOCKS}
+
+
+def pytest_generate_tests(metafunc):
+    if "fmu_name" in metafunc.fixturenames:
+        metafunc.parametrize("fmu_name", list(FMU_FACTORIES))
+
+
+@pytest.fixture(scope="session")
+def fmu_blocks():
+    return {name: factory() for name, factory in FMU_FACTORIES.items()}
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("fmus")
+
+
+@pytest.fixture(scope="session")
+def built_fmus(fmu_dir, fmu_blocks):
+    from fmus.build import build_fmu
+
+    return {name: build_fmu(block, fmu_dir) for name, block in fmu_blocks.items()}
