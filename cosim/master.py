@@ -177,7 +177,10 @@ class Master:
                 "stop": ex.stop, "fmpy_version": fmpy.__version__,
                 "fmus": {c.name: {"path": str(c.path), "guid": c.md.guid,
                                   "model": c.md.modelName, "rate": c.rate}
-                         for c in sys_.components.values()}}
+                         for c in sys_.components.values()},
+                "units": {f"{c}.{v.name}": v.unit or (v.declaredType.unit if v.declaredType
+                                                      else None) or ""
+                          for c, v in sys_.record}}
         self._alloc_records()
         try:
             try:
@@ -404,7 +407,7 @@ class Master:
         blocks = {}
         for k, name in enumerate(self._names):
             comp, fmu = sys_.components[name], self._fmus[name]
-            inst = const("C", fmu.component.value)
+            inst = const("C", fmu.component)
             pre, step, post = [], [], []
             for t_ in _TSPEC:
                 ins = [c for c in sys_.connections if c.dst == name and c.type == t_]
@@ -481,7 +484,7 @@ class Master:
                 for j0, j1 in runs:
                     vr = np.array([cols[j][1].valueReference for j in range(j0, j1)], np.uint32)
                     keep.append(vr)
-                    rec_lines.append(f"s = {getter}({const("C", fmu.component.value)}, {_addr(vr)}, "
+                    rec_lines.append(f"s = {getter}({const('C', fmu.component)}, {_addr(vr)}, "
                                      f"{j1 - j0}, ra{t_} + {j0 * arr.itemsize})")
                     rec_lines.append(f"if s > {_OK_STATUS}: _fail({k}, '{_TSPEC[t_][1]}', "
                                      f"t + H, s, n)")

@@ -54,9 +54,14 @@ from .units import to_seconds
 
 __all__ = ["ComponentSpec", "ConnectionSpec", "Experiment", "Case", "Scenario",
            "load_scenario", "parse_scenario", "parse_connection", "split_ref",
-           "ALGORITHMS"]
+           "ALGORITHMS", "SCENARIO_DIR", "DEFAULT_SCENARIO", "find_scenario"]
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
+#: Scenarios shipped with the package.
+SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+#: What ``cosim run`` runs without arguments: the paper's closed loop once it exists.
+DEFAULT_SCENARIO = (SCENARIO_DIR / "paper.toml" if (SCENARIO_DIR / "paper.toml").is_file()
+                    else SCENARIO_DIR / "open_loop_demo.toml")
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 _CONN = re.compile(r"^\s*(\S+)\s*->\s*(\S+)\s*(?:\[\s*(delay)\s*(?:=\s*(\d+)\s*)?\])?\s*$")
 
@@ -308,6 +313,24 @@ def parse_scenario(doc: dict, base_dir: Path | str = ".", source: Path | None = 
         raise ScenarioError(f"{name}: metrics must be an array of names")
     return Scenario(name, comps, conns, experiment, record, interval, cases, metrics,
                     str(doc.get("description", "")), Path(base_dir), source)
+
+
+def find_scenario(name=None) -> Path:
+    """A scenario path from a file name or a built-in name (``"paper"``); None: default.
+
+    A name that is not an existing file is looked up in :data:`SCENARIO_DIR`
+    (with ``.toml`` appended); failing that the path is returned unchanged so that
+    :func:`load_scenario` names it in its error.
+    """
+    if name is None:
+        return DEFAULT_SCENARIO
+    p = Path(name)
+    if p.is_file():
+        return p
+    for cand in (SCENARIO_DIR / name, SCENARIO_DIR / f"{name}.toml"):
+        if cand.is_file():
+            return cand
+    return p
 
 
 def load_scenario(path) -> Scenario:
