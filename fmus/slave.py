@@ -18,7 +18,22 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE,
                        fmi2FMUstate, fmi2Real, fmi2ValueReference, fmi2Integer)
 import fmpy.fmi2
 
-__all__ = ["Slave", "Unpacked"]
+__all__ = ["Slave", "Unpacked", "random_inputs"]
+
+
+def random_inputs(block, rng: np.random.Generator) -> np.ndarray:
+    """Inputs of ``block`` drawn uniformly from the middle half of their ranges.
+
+    An unbounded side is taken as ``start -/+ 1`` (SI units: 1 rad, 1 N.m, ...).
+    """
+    out = []
+    for v in block.inputs:
+        lo = v.start - 1.0 if v.min is None else v.min
+        hi = v.start + 1.0 if v.max is None else v.max
+        mid, half = 0.5 * (lo + hi), 0.25 * (hi - lo)
+        value = rng.uniform(mid - half, mid + half)
+        out.append(float(round(value)) if v.type == "Integer" else value)
+    return np.array(out, dtype=float)
 
 
 class Unpacked:
@@ -30,9 +45,10 @@ class Unpacked:
         self.description = read_model_description(str(self.dir))
         self.vr = {v.name: v.valueReference for v in self.description.modelVariables}
 
-    def slave(self, instance_name: str = "instance", logging_on: bool = False) -> "Slave":
-        """A new, instantiated :class:`Slave` of this FMU."""
-        return Slave(self, instance_name, logging_on)
+    def slave(self, instance_name: str = "instance", logging_on: bool = False,
+              guid: str | None = None) -> "Slave":
+        """A new, instantiated :class:`Slave` of this FMU (``guid`` to pass a wrong one)."""
+        return Slave(self, instance_name, logging_on, guid)
 
     def close(self) -> None:
         shutil.rmtree(self.dir, ignore_errors=True)
@@ -53,7 +69,8 @@ class Slave:
         ``(status, category, message)`` of every logger call.
     """
 
-    def __init__(self, unpacked: Unpacked, instance_name: str, logging_on: bool):
+    def __init__(self, unpacked: Unpacked, instance_name: str, logging_on: bool = False,
+                 guid: str | None = None):
         md = unpacked.description
         self.vr = unpacked.vr
         self.messages: list[tuple[int, str, str]] = []
@@ -70,7 +87,8 @@ class Slave:
         self._callbacks.logger = self._logger
         self._callbacks.allocateMemory = fmpy.fmi2.defaultCallbacks.allocateMemory
         self._callbacks.freeMemory = fmpy.fmi2.defaultCallbacks.freeMemory
-        self.c = self._f["fmi2Instantiate"](instance_name.encode(), 1, md.guid.encode(),
+        self.c = self._f["fmi2Instantiate"](instance_name.encode(), 1,
+                                            (guid or md.guid).encode(),
                                             b"", ctypes.byref(self._callbacks), 0,
                                             int(logging_on))
         if not self.c:
