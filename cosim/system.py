@@ -100,10 +100,6 @@ class Component:
     values: dict = field(default_factory=dict)
     feedthrough: dict = field(default_factory=dict)
 
-    @property
-    def variables(self) -> dict:
-        return {v.name: v for v in self.md.modelVariables}
-
     def variable(self, name: str):
         """The ModelVariable called ``name``; ScenarioError with suggestions otherwise."""
         v = self._vars.get(name)
@@ -352,7 +348,7 @@ def bind(scenario: Scenario, case: str | None = None, fmu_paths: dict | None = N
                                 f"parameters")
         if not _settable(var):
             raise ScenarioError(f"{where} is a {var.variability} {var.causality}; it cannot be set")
-        if (cname, vname) in connected_inputs:
+        if (cname, vname) in connected_inputs and not connected_inputs[(cname, vname)].delay:
             raise InvalidConnectionError(f"{where} is driven by "
                                          f"{connected_inputs[(cname, vname)].src}."
                                          f"{connected_inputs[(cname, vname)].src_var.name}; "
