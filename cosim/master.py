@@ -81,7 +81,8 @@ class RunResult:
     wall_s : float
         Wall time of initialisation and stepping.
     info : dict
-        Scenario name, case, FMU paths and GUIDs, fmpy version, algorithm, step.
+        Scenario name, case, FMU paths and GUIDs, fmpy version, algorithm, step,
+        recorded units, ``init_s`` (extract to first step) and ``loop_s`` (stepping).
     metrics : dict
         Filled by :func:`cosim.metrics.evaluate`.
     log : list of str
@@ -189,12 +190,15 @@ class Master:
                 loop = self._generate_loop()
                 self._record_row(0, ex.start)
                 chunk = chunk or max(1, self.nsteps // 200)
+                loop0 = time.perf_counter()
+                info["init_s"] = loop0 - wall0
                 while done < self.nsteps:
                     n1 = min(self.nsteps, done + chunk)
                     loop(done, n1)
                     done = n1
                     if progress:
                         progress(done, self.nsteps)
+                info["loop_s"] = time.perf_counter() - loop0
             except _StepFailure as f:
                 done = f.n  # steps fully completed and recorded before the failure
                 raise SimulationError(self._names[f.comp], f.call, f.t, f.status,
