@@ -1,0 +1,202 @@
+"""Cost of one fmi2DoStep of each FMU against the bare CasADi-generated step function.
+
+For each catalog FMU, with a communication step of 1 ms (one sub-step for all of them):
+
+* ``step``: the generated ``<Name>_step`` called in a loop from a tiny C harness
+  compiled here with the FMU's own sources and flags (the floor);
+* ``C doStep``: ``fmi2DoStep`` of the FMU binary called from the same harness (dlopen);
+* ``ctypes``: ``fmi2DoStep`` through fmpy's loaded ctypes function with preallocated
+  arguments (no status check, the cheapest Python path);
+* ``FMU2Slave``: ``FMU2Slave.doStep`` as a Python master would call it;
+* the same for doStep + fmi2GetReal of all outputs against step + output in C.
+
+Run: ``.venv/bin/python benchmarks/fmu_step.py [NAME ...]``.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import subprocess
+import sys
+import tempfile
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from fmus.build import CFLAGS, build_fmu, find_compiler, fmi_headers_dir  # noqa: E402
+from fmus.codegen import c_double  # noqa: E402
+from fmus.layout import value_references  # noqa: E402
+from fmus.slave import Unpacked  # noqa: E402
+from models.catalog import BLOCKS  # noqa: E402
+
+H = 1e-3
+
+HARNESS = r"""
+#include <dlfcn.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "fmi2Functions.h"
+#include "bench_model.h"
+
+static double now(void) {
+    struct timespec ts; clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+static void logger(fmi2ComponentEnvironment e, fmi2String n, fmi2Status s, fmi2String c,
+                   fmi2String m, ...) { (void)e; (void)n; (void)s; (void)c; (void)m; }
+
+/* seconds per call of body: best of 5 runs of at least 0.1 s each (shared machine) */
+#define TIME(body) do { long n = 1000, i; int r; double t0, dt; per = 1e30; \
+    for (;;) { t0 = now(); for (i = 0; i < n; i++) { body; } dt = now() - t0; \
+               if (dt > 0.1) break; n *= 4; } \
+    for (r = 0; r < 5; r++) { t0 = now(); for (i = 0; i < n; i++) { body; } \
+               dt = (now() - t0) / (double)n; if (dt < per) per = dt; } } while (0)
+
+int main(int argc, char **argv) {
+    casadi_int sz_arg, sz_res, sz_iw, sz_w;
+    double x[NX + 1], xn[NX + 1], y[NY + 1], t = 0.0, h = H, per;
+    const double *arg[64]; double *res[64];
+    casadi_int *iw; double *w;
+    int mem, k;
+    (void)argc;
+
+    for (k = 0; k < NX; k++) x[k] = X0[k];
+    MODEL_STEP_WORK(&sz_arg, &sz_res, &sz_iw, &sz_w);
+    iw = calloc(sz_iw + 1, sizeof(casadi_int)); w = calloc(sz_w + 1, sizeof(double));
+    mem = MODEL_STEP_CHECKOUT();
+    arg[0] = &t; arg[1] = x; arg[2] = U; arg[3] = P; arg[4] = &h; res[0] = xn;
+    TIME(MODEL_STEP(arg, res, iw, w, mem));
+    printf("step %.6e\n", per);
+    {
+        casadi_int a2, r2, iw2, w2;
+        MODEL_OUTPUT_WORK(&a2, &r2, &iw2, &w2);
+        if (iw2 > sz_iw || w2 > sz_w) { iw = realloc(iw, (iw2 + 1) * sizeof(casadi_int));
+                                        w = realloc(w, (w2 + 1) * sizeof(double)); }
+        TIME(MODEL_STEP(arg, res, iw, w, mem);
+             arg[0] = &t; arg[1] = xn; arg[2] = U; arg[3] = P; res[0] = y;
+             MODEL_OUTPUT(arg, res, iw, w, 0);
+             arg[1] = x; arg[4] = &h; res[0] = xn);
+        printf("step+output %.6e\n", per);
+    }
+    {
+        void *lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
+        fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+        fmi2InstantiateTYPE *inst = (fmi2InstantiateTYPE *)dlsym(lib, "fmi2Instantiate");
+        fmi2SetupExperimentTYPE *setup = (fmi2SetupExperimentTYPE *)dlsym(lib, "fmi2SetupExperiment");
+        fmi2EnterInitializationModeTYPE *enter = (fmi2EnterInitializationModeTYPE *)dlsym(lib, "fmi2EnterInitializationMode");
+        fmi2ExitInitializationModeTYPE *exit_ = (fmi2ExitInitializationModeTYPE *)dlsym(lib, "fmi2ExitInitializationMode");
+        fmi2DoStepTYPE *doStep = (fmi2DoStepTYPE *)dlsym(lib, "fmi2DoStep");
+        fmi2GetRealTYPE *getReal = (fmi2GetRealTYPE *)dlsym(lib, "fmi2GetReal");
+        fmi2FreeInstanceTYPE *freeInst = (fmi2FreeInstanceTYPE *)dlsym(lib, "fmi2FreeInstance");
+        fmi2Component c = inst("bench", fmi2CoSimulation, argv[2], "", &cb, 0, 0);
+        double tc = 0.0;
+        const fmi2ValueReference vr[NY + 1] = OUT_VRS;
+        setup(c, 0, 0.0, 0.0, 0, 0.0); enter(c); exit_(c);
+        TIME(doStep(c, tc, H, fmi2True); tc += H);
+        printf("doStep %.6e\n", per);
+        TIME(doStep(c, tc, H, fmi2True); tc += H; getReal(c, vr, NY, y));
+        printf("doStep+getReal %.6e\n", per);
+        freeInst(c);
+    }
+    return 0;
+}
+"""
+
+
+def _harness(block, fmu_path: Path, work: Path) -> dict[str, float]:
+    with zipfile.ZipFile(fmu_path) as zf:
+        zf.extractall(work)
+    n = block.name
+    p = block.default_parameters()
+    u = block.default_inputs()
+    x0 = block.initial_state(0.0, u, p)
+    vrs = value_references(block)
+
+    def arr(values, fmt=lambda a: c_double(float(a))):
+        return "{" + (", ".join(fmt(a) for a in values) or "0") + "}"  # C: no empty arrays
+
+    (work / "bench_model.h").write_text(f"""#include <math.h>
+#include "{n}_casadi.h"
+#define NX {len(x0)}
+#define NY {len(block.outputs)}
+#define H {c_double(H)}
+#define MODEL_STEP {n}_step
+#define MODEL_STEP_WORK {n}_step_work
+#define MODEL_STEP_CHECKOUT {n}_step_checkout
+#define MODEL_OUTPUT {n}_output
+#define MODEL_OUTPUT_WORK {n}_output_work
+#define OUT_VRS {arr([vrs[y.name] for y in block.outputs], str)}
+static const double X0[] = {arr(x0)};
+static double U[] = {arr(u)};
+static const double P[] = {arr(p)};
+""")
+    (work / "harness.c").write_text(HARNESS)
+    exe = work / "harness"
+    src = work / "sources"
+    flags = [f for f in CFLAGS if f not in ("-shared", "-fvisibility=hidden")]
+    subprocess.run([*find_compiler(), *flags, "-I", str(src), "-I", str(work), "-I",
+                    str(fmi_headers_dir()), str(work / "harness.c"), str(src / f"{n}_casadi.c"),
+                    "-o", str(exe), "-ldl", "-lm"], check=True)
+    lib = next((work / "binaries").glob(f"*/{n}.*"))
+    from fmpy import read_model_description
+
+    guid = read_model_description(str(fmu_path)).guid
+    out = subprocess.run([str(exe), str(lib), guid], check=True, capture_output=True, text=True)
+    return {k: float(v) for k, v in (line.split() for line in out.stdout.splitlines())}
+
+
+def _python_paths(fmu_path: Path, n_calls: int = 20000) -> dict[str, float]:
+    with Unpacked(fmu_path) as fmu:
+        s = fmu.slave("bench")
+        assert s.initialize(0.0) == 0
+        raw = s._f["fmi2DoStep"]
+        c = s.c
+        t = 0.0
+        best = np.inf
+        for _ in range(3):
+            t0 = time.perf_counter()
+            for _ in range(n_calls):
+                raw(c, t, H, 1)
+                t += H
+            best = min(best, (time.perf_counter() - t0) / n_calls)
+        s._fmu.component = c
+        best_slave = np.inf
+        for _ in range(3):
+            t0 = time.perf_counter()
+            for _ in range(n_calls):
+                s._fmu.doStep(t, H)
+                t += H
+            best_slave = min(best_slave, (time.perf_counter() - t0) / n_calls)
+        s.free()
+    return {"ctypes": best, "FMU2Slave": best_slave}
+
+
+def main(names: list[str]) -> None:
+    names = names or list(BLOCKS)
+    with tempfile.TemporaryDirectory(prefix="fmu-bench-") as tmp:
+        tmp = Path(tmp)
+        print(f"communication step {H * 1e3:g} ms; times per call in microseconds")
+        print(f"{'FMU':<12}{'step':>9}{'C doStep':>10}{'ratio':>7}{'ctypes':>9}{'ratio':>7}"
+              f"{'FMU2Slave':>11}{'ratio':>7}   {'step+out':>9}{'doStep+get':>11}{'ratio':>7}")
+        for name in names:
+            block = BLOCKS[name]()
+            fmu = build_fmu(block, tmp)
+            c = _harness(block, fmu, tmp / name)
+            py = _python_paths(fmu)
+            us = {k: v * 1e6 for k, v in {**c, **py}.items()}
+            print(f"{name:<12}{us['step']:9.3f}{us['doStep']:10.3f}"
+                  f"{us['doStep'] / us['step']:7.2f}{us['ctypes']:9.3f}"
+                  f"{us['ctypes'] / us['step']:7.2f}{us['FMU2Slave']:11.3f}"
+                  f"{us['FMU2Slave'] / us['step']:7.2f}   {us['step+output']:9.3f}"
+                  f"{us['doStep+getReal']:11.3f}"
+                  f"{us['doStep+getReal'] / us['step+output']:7.2f}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
