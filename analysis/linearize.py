@@ -1,0 +1,181 @@
+"""Linearisation of the ``SotmGimbal`` plant at an operating point (CasADi Jacobians).
+
+The plant ``dx/dt = f(x, u, p)`` of :func:`models.dynamics.state_derivative`, with
+``x = (q, qd)`` and ``u = (tau, roll, pitch, yaw, wx, wy, wz, dwx, dwy, dwz)``, is
+linearised at a pose ``q0`` with zero joint rates, the vehicle at a given attitude
+and body rate ``w0`` and zero angular acceleration. The trim torque ``tau0`` holds
+``qdd = 0`` there (it balances the imbalance's gravity torque and, with ``w0 != 0``,
+the centrifugal terms), so the operating point is an equilibrium of the joints.
+
+Coulomb friction ``fc tanh(qd / v_coulomb)`` has the slope ``fc / v_coulomb`` at zero
+speed: 150-200 N.m.s/rad with the defaults, 250-400 times the viscous term. Two
+views, selected by ``friction``:
+
+* ``"sliding"`` (default): the slope is dropped (``fc`` set to zero for the
+  Jacobian), only viscous damping remains. This is the plant a motion well above
+  ``v_coulomb`` sees (Coulomb then adds a describing-function damping
+  ``4 fc / (pi V)`` at speed amplitude ``V`` that this view ignores), and exactly the
+  plant with ``fc = 0``;
+* ``"sticking"``: the AD slope ``fc / v_coulomb`` is kept, the plant a motion well
+  below ``v_coulomb`` (micro-motion, sticking) sees.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+
+import casadi as ca
+import control
+import numpy as np
+
+from models import dynamics as dyn
+from models import kinematics as kin
+from models.gimbal import GIMBAL_INPUTS, GIMBAL_OUTPUTS
+from models.parameters import GIMBAL
+
+__all__ = ["OperatingPoint", "LinearPlant", "linearize", "parameter_vector",
+           "FRICTION_VIEWS", "JOINTS"]
+
+JOINTS = ("az", "cl", "el")
+FRICTION_VIEWS = ("sliding", "sticking")
+_INPUT_NAMES = [v.name for v in GIMBAL_INPUTS]
+_STATE_NAMES = [v.name for v in GIMBAL_OUTPUTS[:6]]  # q_*, dq_*
+
+
+@dataclass(frozen=True)
+class OperatingPoint:
+    """Where the plant is linearised.
+
+    Parameters
+    ----------
+    q : 3-tuple
+        Joint angles ``(q_az, q_cl, q_el)`` [rad]; joint rates are zero.
+    attitude : 3-tuple
+        Vehicle ``(roll, pitch, yaw)`` [rad].
+    w : 3-tuple
+        Vehicle body rate ``(wx, wy, wz)`` [rad/s] (frozen; angular acceleration 0).
+    parameters : dict
+        Overrides of ``models.parameters.GIMBAL`` start values (SI).
+    """
+
+    q: tuple = (0.0, 0.0, np.deg2rad(45.0))
+    attitude: tuple = (0.0, 0.0, 0.0)
+    w: tuple = (0.0, 0.0, 0.0)
+    parameters: dict = field(default_factory=dict)
+
+    def with_(self, **changes) -> "OperatingPoint":
+        """Copy with fields replaced."""
+        return replace(self, **changes)
+
+    def describe(self) -> str:
+        """One line for people (degrees)."""
+        q = np.rad2deg(self.q)
+        a = np.rad2deg(self.attitude)
+        return (f"q = ({q[0]:.1f}, {q[1]:.1f}, {q[2]:.1f}) deg, attitude = ({a[0]:.1f}, "
+                f"{a[1]:.1f}, {a[2]:.1f}) deg, w = {tuple(np.round(self.w, 4))} rad/s")
+
+
+def parameter_vector(overrides: dict | None = None) -> np.ndarray:
+    """GIMBAL parameter vector: start values with named SI overrides."""
+    p = np.array([v.start for v in GIMBAL], dtype=float)
+    index = {v.name: i for i, v in enumerate(GIMBAL)}
+    for k, val in (overrides or {}).items():
+        if k not in index:
+            raise KeyError(f"SotmGimbal has no parameter {k!r}")
+        p[index[k]] = float(val)
+    return p
+
+
+@lru_cache(maxsize=None)
+def _functions():
+    """CasADi functions, built once: f, its Jacobians, M(q), LOS and its Jacobians."""
+    p, P = dyn.parameter_symbols(ca.SX)
+    x, u = ca.SX.sym("x", 6), ca.SX.sym("u", len(GIMBAL_INPUTS))
+    f = dyn.state_derivative(x, u, P)
+    q, att = x[0:3], u[3:6]
+    los = kin.boresight_ned(q, att)
+    return {
+        "f": ca.Function("f", [x, u, p], [f]),
+        "jac": ca.Function("f_jacobians", [x, u, p], [ca.jacobian(f, x), ca.jacobian(f, u)]),
+        "M": ca.Function("M", [q, p], [dyn.mass_matrix(q, P)]),
+        "los": ca.Function("los", [x, u], [los, ca.jacobian(los, q), ca.jacobian(los, att)]),
+    }
+
+
+@dataclass
+class LinearPlant:
+    """The linearised plant and what it was computed from.
+
+    Attributes
+    ----------
+    sys : control.StateSpace
+        States ``q_* dq_*``, inputs as the FMU (``tau_*``, attitude, rates,
+        accelerations), outputs ``q_* dq_*``.
+    op : OperatingPoint
+    friction : str
+        ``"sliding"`` or ``"sticking"`` (module docstring).
+    tau0 : ndarray
+        Trim torque [N.m].
+    M : ndarray
+        Mass matrix at ``q0`` [kg.m2].
+    D, K : ndarray
+        Damping [N.m.s/rad] and stiffness [N.m/rad] with ``M qdd + D qd + K q = ...``
+        (``D = -M A_21``-style, read off the Jacobian; includes gyroscopic terms when
+        the vehicle rotates).
+    los0, J_los_q, J_los_att : ndarray
+        Boresight in NED and its Jacobians w.r.t. joints and attitude.
+    """
+
+    sys: control.StateSpace
+    op: OperatingPoint
+    friction: str
+    tau0: np.ndarray
+    M: np.ndarray
+    D: np.ndarray
+    K: np.ndarray
+    los0: np.ndarray
+    J_los_q: np.ndarray
+    J_los_att: np.ndarray
+
+    def input_matrix(self, names) -> np.ndarray:
+        """Columns of ``B`` for the named inputs."""
+        idx = [_INPUT_NAMES.index(n) for n in names]
+        return np.asarray(self.sys.B)[:, idx]
+
+    @property
+    def torque_plant(self) -> control.StateSpace:
+        """``tau -> (q, dq)``: the plant the controller sees."""
+        return self.sys[:, 0:3]
+
+
+def linearize(op: OperatingPoint | None = None, friction: str = "sliding") -> LinearPlant:
+    """Linearise ``SotmGimbal`` at ``op`` (module docstring for ``friction``).
+
+    Returns
+    -------
+    LinearPlant
+    """
+    op = op or OperatingPoint()
+    if friction not in FRICTION_VIEWS:
+        raise ValueError(f"friction must be one of {FRICTION_VIEWS}, not {friction!r}")
+    F = _functions()
+    overrides = dict(op.parameters)
+    if friction == "sliding":
+        overrides.update(fc_az=0.0, fc_cl=0.0, fc_el=0.0)
+    p = parameter_vector(overrides)
+    x0 = np.concatenate([np.asarray(op.q, float), np.zeros(3)])
+    u0 = np.concatenate([np.zeros(3), np.asarray(op.attitude, float),
+                         np.asarray(op.w, float), np.zeros(3)])
+    M = np.array(F["M"](x0[:3], p))
+    # qdd is affine in tau: tau0 = M * (-qdd at tau = 0) gives qdd = 0
+    qdd_free = np.array(F["f"](x0, u0, p)).ravel()[3:]
+    u0[0:3] = M @ (-qdd_free)
+    A, B = (np.array(m) for m in F["jac"](x0, u0, p))
+    los, Jq, Ja = (np.array(m) for m in F["los"](x0, u0))
+    sys = control.ss(A, B, np.eye(6), np.zeros((6, B.shape[1])),
+                     states=_STATE_NAMES, inputs=_INPUT_NAMES, outputs=_STATE_NAMES,
+                     name=f"SotmGimbal_lin_{friction}")
+    return LinearPlant(sys=sys, op=op, friction=friction, tau0=u0[0:3].copy(), M=M,
+                       D=-M @ A[3:, 3:], K=-M @ A[3:, 0:3], los0=los.ravel(),
+                       J_los_q=Jq, J_los_att=Ja)
