@@ -15,7 +15,6 @@ Run: ``.venv/bin/python benchmarks/fmu_step.py [NAME ...]``.
 
 from __future__ import annotations
 
-import ctypes
 import subprocess
 import sys
 import tempfile

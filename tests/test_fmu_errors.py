@@ -3,7 +3,6 @@ changes nothing (the instance stays usable)."""
 
 import math
 
-import numpy as np
 import pytest
 
 from fmus.slave import Unpacked

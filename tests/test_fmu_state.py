@@ -1,6 +1,8 @@
 """FMU state: get/set and serialize/deserialize round trips are bit-exact; instances
 are independent."""
 
+import ctypes
+
 import numpy as np
 import pytest
 
@@ -41,7 +43,7 @@ def test_get_set_state_rollback_is_bit_exact(fmu_name, fmu_blocks, built_fmus):
         again = _run(s, block, t, seq)
         assert again == first
         # a reused FMU state buffer is overwritten in place
-        assert s.call("GetFMUstate", __import__("ctypes").byref(state)) == 0
+        assert s.call("GetFMUstate", ctypes.byref(state)) == 0
         assert s.set_state(state) == 0
         assert s.get_real(["time"])[0] == pytest.approx(t + 25 * 2.5 * block.max_step)
         assert s.free_state(state) == 0 and not state
