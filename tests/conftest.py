@@ -35,3 +35,24 @@ def built_fmus(fmu_dir, fmu_blocks):
     from fmus.build import build_fmu
 
     return {name: build_fmu(block, fmu_dir) for name, block in fmu_blocks.items()}
+
+
+# -- cosim (master, scenarios, CLI) ------------------------------------------------
+
+
+@pytest.fixture
+def write_scenario(tmp_path, built_fmus):
+    """``write_scenario(text, name="scenario.toml") -> Path`` in ``tmp_path``.
+
+    ``@Name@`` in the text becomes the path of the session-built FMU ``Name``
+    (e.g. ``fmu = "@FirstOrderLag@"``), so scenarios point at real files.
+    """
+
+    def write(text, name="scenario.toml"):
+        for fmu, path in built_fmus.items():
+            text = text.replace(f"@{fmu}@", str(path).replace("\\", "/"))
+        path = tmp_path / name
+        path.write_text(text)
+        return path
+
+    return write
