@@ -14,7 +14,8 @@ import math
 
 from .block import Variable
 
-__all__ = ["GIMBAL", "BEACON", "BASE_MOTION", "SPEED_OF_LIGHT", "STANDARD_GRAVITY",
+__all__ = ["GIMBAL", "BEACON", "BASE_MOTION", "NN_CONTROLLER", "PD_STEP_TRACK",
+           "CONTROLLER_COMMON", "SPEED_OF_LIGHT", "STANDARD_GRAVITY",
            "by_name"]
 
 DEG = math.pi / 180.0
@@ -140,3 +141,69 @@ BASE_MOTION = (
 def by_name(variables) -> dict[str, Variable]:
     """Map name -> Variable for a parameter tuple."""
     return {v.name: v for v in variables}
+
+
+# -- Controllers -----------------------------------------------------------------------
+#
+# The paper's gains (Sec. IV): Kv = diag(20, 20), lambda = diag(5, 5) (given for two
+# axes: used on all three), F = G = 10 I, Nh = 15, kappa = 0.1, kappa_rf = 0.5,
+# Kz = Zm = 50, K_rf = 1200. The actuator limit is that of a 1 m pedestal's geared
+# motors (a few N.m at the motor, ~100 N.m at the axis).
+
+def _per_axis(prefix, unit, description, start, lo, hi):
+    return tuple(Variable(f"{prefix}_{j}", unit, f"{description} ({name}).", start, lo, hi)
+                 for j, name in (("az", "azimuth"), ("cl", "canted-level"),
+                                 ("el", "elevation")))
+
+
+CONTROLLER_COMMON = (
+    _angle("ref_az", "Look azimuth the pointing computer believes in (NED).",
+           160.6, -360.0, 360.0),
+    _angle("ref_el", "Look elevation the pointing computer believes in.", 40.7, -10.0, 89.0),
+    *_per_axis("kv", "N.m.s/rad", "PD gain Kv", 20.0, 0.0, 1e4),
+    *_per_axis("lambda", "1/s", "Filtered-error gain lambda", 5.0, 0.0, 1e3),
+    Variable("tau_max", "N.m", "Actuator torque limit (the output saturates there).",
+             100.0, 0.1, 1e4),
+    Variable("rf_max", "V", "Beacon receiver level at the signal maximum (for eRF).",
+             10.0, 0.1, 10.0),
+    Variable("rf_enable", "1", "1: use the beacon (v_rf / step track); 0: position loop "
+             "only.", 1, 0, 1, type="Integer"),
+)
+
+NN_CONTROLLER = CONTROLLER_COMMON + (
+    Variable("variant", "1", "0: the paper's equations as printed (literal); 1: the "
+             "working default (see README).", 1, 0, 1, type="Integer"),
+    Variable("adapt", "1", "1: tune the NN weights by eqs (18)-(19); 0: freeze them.",
+             1, 0, 1, type="Integer"),
+    Variable("F_gain", "1", "Weight tuning gain F (F = F_gain I).", 10.0, 0.0, 1e4),
+    Variable("G_gain", "1", "Weight tuning gain G (G = G_gain I).", 10.0, 0.0, 1e4),
+    Variable("kappa", "1", "e-modification gain kappa.", 0.1, 0.0, 100.0),
+    Variable("kappa_rf", "1/V", "RF e-modification gain kappa_rf.", 0.5, 0.0, 100.0),
+    Variable("Kz", "N.m.s/rad", "Robustifying gain Kz of eq (20).", 50.0, 0.0, 1e4),
+    Variable("Zm", "1", "Bound on the ideal weights Zm of eq (20).", 50.0, 0.0, 1e4),
+    Variable("K_rf", "N.m/V", "RF robustifying gain K_rf of eq (21), as printed (literal "
+             "variant: v_rf = -K_rf |Z| |RF| d).", 1200.0, 0.0, 1e6),
+    Variable("K_rf_scaled", "N.m/V", "Default variant: v_rf = -K_rf_scaled |Z| "
+             "sqrt(rf_max eRF) d, scaled to the loop stiffness (Kv + Kz(|Z| + Zm)) lambda.",
+             25.0, 0.0, 1e6),
+    _angle("scan_radius", "Conical-scan radius far from the peak.", 0.05, 0.0, 1.0),
+    _angle("scan_radius_min", "Conical-scan radius on the peak.", 0.01, 0.0, 1.0),
+    Variable("scan_frequency", "rad/s", "Conical-scan angular frequency.", 25.0, 0.1, 500.0),
+    Variable("scan_tau", "s", "Time constant of the scan demodulator.", 0.1, 1e-3, 10.0),
+    Variable("direction_time", "s", "Literal variant: step-track time after which the "
+             "axis directions are latched.", 0.5, 0.0, 100.0),
+    Variable("handover_rate", "1/s", "Rate at which the reference is handed over to the "
+             "direction the antenna really points at (default variant).", 4.0, 0.0, 100.0),
+    Variable("rf_threshold", "V", "Beacon level below which the beacon is ignored "
+             "(no lock).", 1.0, 0.0, 10.0),
+)
+
+PD_STEP_TRACK = CONTROLLER_COMMON + (
+    _angle("step_initial", "Step-track initial step.", 0.15, 0.0, 5.0),
+    _angle("step_min", "Step-track smallest step.", 0.005, 0.0, 5.0),
+    _angle("step_max", "Step-track largest step.", 0.3, 0.0, 5.0),
+    Variable("step_grow", "1", "Step factor after a successful step.", 1.2, 1.0, 4.0),
+    Variable("step_shrink", "1", "Step factor after a reversal.", 0.5, 0.05, 1.0),
+    Variable("dwell", "s", "Dwell after each step before the beacon is compared.",
+             0.25, 1e-3, 10.0),
+)
