@@ -1,0 +1,266 @@
+"""Measured frequency response: stepped-sine excitation of the FMUs in co-simulation.
+
+The ``Excitation`` FMU drives a controller's ``tau_ext_<axis>`` (added to its torque
+command) with a stepped sine; the controller (``NnController``, weights frozen
+``adapt = 0``, beacon off ``rf_enable = 0``, robustifying gain ``Kz = 0`` so that only
+the PD part ``Kv r`` acts) closes the loop around ``SotmGimbal`` through the master.
+Per step, after the settling time, the excitation ``d`` and the torque the plant
+receives ``u = d - tau_pd`` are correlated with ``exp(-j w t)`` over whole periods
+(:func:`fourier_coefficient`); then
+
+    S = u / d,    L = (d - u) / u,    T = 1 - S,
+
+the loop broken at the torque input, loop-at-a-time (the other axes stay closed),
+which is what :mod:`analysis.loops` predicts.
+
+The master holds inputs over a communication step ``h`` (zero-order hold), so the
+measured loop is the sampled one: for ``w h << 1`` it is the continuous loop times
+``exp(-j w h (k + 1/2))``, ``k`` the whole steps of delay in the loop (0 when the
+controller is evaluated just before the plant steps). :meth:`MeasuredFRF.compare`
+reports the errors against the continuous prediction with that factor applied, and
+without it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+
+from models.excitation import schedule
+from .linearize import JOINTS, OperatingPoint
+from .loops import PAPER_KV, PAPER_LAMBDA
+
+__all__ = ["fourier_coefficient", "MeasuredFRF", "frf_scenario", "measure_loop_frf",
+           "FrfComparison"]
+
+
+def fourier_coefficient(t, x, omega: float, t0: float, t1: float) -> complex:
+    """Complex amplitude of ``x`` at ``omega`` over ``[t0, t1)`` (whole periods).
+
+    ``x(t) ~ Re(X exp(j w t))``: ``X = 2/N sum (x - mean) exp(-j w t)``. The mean is
+    removed so that a constant offset (gravity, trim) cannot leak in when the window
+    holds a whole number of periods only to within a sample.
+    """
+    t, x = np.asarray(t, float), np.asarray(x, float)
+    sel = (t >= t0 - 1e-12) & (t < t1 - 1e-12)
+    ts, xs = t[sel], x[sel]
+    if len(ts) < 8:
+        raise ValueError(f"window [{t0}, {t1}) holds {len(ts)} samples")
+    return complex(2.0 / len(ts) * np.sum((xs - xs.mean()) * np.exp(-1j * omega * ts)))
+
+
+@dataclass
+class FrfComparison:
+    """Measured vs predicted loop ``L`` at the measured frequencies.
+
+    Attributes
+    ----------
+    omega : ndarray
+    mag_err_db, phase_err_deg : ndarray
+        Measured minus predicted (sampling factor applied).
+    mag_err_db_continuous, phase_err_deg_continuous : ndarray
+        Against the continuous prediction alone.
+    """
+
+    omega: np.ndarray
+    mag_err_db: np.ndarray
+    phase_err_deg: np.ndarray
+    mag_err_db_continuous: np.ndarray
+    phase_err_deg_continuous: np.ndarray
+
+    def max_errors(self, band=None):
+        """``(max |mag err| dB, max |phase err| deg)`` over ``band = (lo, hi)`` rad/s."""
+        sel = np.ones(len(self.omega), bool) if band is None else (
+            (self.omega >= band[0] * (1 - 1e-9)) & (self.omega <= band[1] * (1 + 1e-9)))
+        return (float(np.max(np.abs(self.mag_err_db[sel]))),
+                float(np.max(np.abs(self.phase_err_deg[sel]))))
+
+
+@dataclass
+class MeasuredFRF:
+    """Loop, sensitivity and complementary sensitivity of one axis, measured.
+
+    Attributes
+    ----------
+    axis : str
+    omega : ndarray
+        Measured frequencies [rad/s].
+    L, S, T : control.FrequencyResponseData
+    amplitude : float
+        Excitation amplitude [N.m].
+    h : float
+        Communication step [s].
+    delay_steps : int
+        Whole steps of loop delay assumed in :meth:`compare`.
+    peak_speed : float
+        Largest joint speed of the excited axis over the counted windows [rad/s].
+    data : pandas.DataFrame
+        The record.
+    """
+
+    axis: str
+    omega: np.ndarray
+    L: control.FrequencyResponseData
+    S: control.FrequencyResponseData
+    T: control.FrequencyResponseData
+    amplitude: float
+    h: float
+    delay_steps: int = 0
+    peak_speed: float = float("nan")
+    data: object = None
+    notes: list = field(default_factory=list)
+
+    def sampling_factor(self, omega=None) -> np.ndarray:
+        """``exp(-j w h (k + 1/2))``: ZOH plus ``k`` steps of delay."""
+        w = self.omega if omega is None else np.asarray(omega)
+        return np.exp(-1j * w * self.h * (self.delay_steps + 0.5))
+
+    def compare(self, L_pred) -> FrfComparison:
+        """Errors of the measured ``L`` against the LTI loop ``L_pred``."""
+        Lm = self.L.frdata[0, 0, :]
+        Lc = L_pred(1j * self.omega).ravel()
+        Ls = Lc * self.sampling_factor()
+
+        def err(pred):
+            return (20 * np.log10(np.abs(Lm) / np.abs(pred)),
+                    np.rad2deg(np.angle(Lm / pred)))
+        (m, p), (mc, pc) = err(Ls), err(Lc)
+        return FrfComparison(self.omega, m, p, mc, pc)
+
+    def plot(self, L_pred=None, fig=None, omega=None):
+        """Bode of the measured L and S (markers) over the prediction (lines)."""
+        import matplotlib.pyplot as plt
+        fig = fig or plt.figure(figsize=(8, 6))
+        ax_m, ax_p = fig.subplots(2, 1, sharex=True)
+        w = np.logspace(np.log10(self.omega[0] / 3), np.log10(self.omega[-1] * 3), 400) \
+            if omega is None else omega
+        for name, frd, c in (("L", self.L, "C0"), ("S", self.S, "C1")):
+            h = frd.frdata[0, 0, :]
+            ax_m.semilogx(self.omega, 20 * np.log10(np.abs(h)), "o", color=c,
+                          label=f"{name} measured")
+            ax_p.semilogx(self.omega, np.rad2deg(np.angle(h)), "o", color=c)
+            if L_pred is not None:
+                Lp = L_pred(1j * w).ravel() * np.exp(-1j * w * self.h * (self.delay_steps + 0.5))
+                hp = Lp if name == "L" else 1 / (1 + Lp)
+                ax_m.semilogx(w, 20 * np.log10(np.abs(hp)), "-", color=c,
+                              label=f"{name} linear")
+                ax_p.semilogx(w, np.rad2deg(np.angle(hp)), "-", color=c)
+        ax_m.set_ylabel("magnitude [dB]")
+        ax_p.set_ylabel("phase [deg]")
+        ax_p.set_xlabel("frequency [rad/s]")
+        ax_m.legend(fontsize=8)
+        for a in (ax_m, ax_p):
+            a.grid(True, which="both", alpha=0.3)
+        fig.suptitle(f"Measured vs linear, {self.axis} axis, {self.amplitude:g} N.m stepped sine")
+        return fig
+
+
+def frf_scenario(axis: str, omega_start: float, omega_stop: float, n_steps: int,
+                 amplitude: float, cycles: int = 2, settle: float = 1.5,
+                 op: OperatingPoint | None = None, step: float = 1e-3,
+                 coulomb: bool = False, Kv=PAPER_KV, lam=PAPER_LAMBDA,
+                 fmus: dict | None = None) -> dict:
+    """The scenario document (as TOML would parse) of a stepped-sine measurement.
+
+    Parameters
+    ----------
+    axis : {"az", "cl", "el"}
+        Axis excited.
+    omega_start, omega_stop, n_steps, cycles, settle
+        Stepped-sine table (:func:`models.excitation.schedule`).
+    amplitude : float
+        Torque amplitude [N.m].
+    op : OperatingPoint, optional
+        Pose (the controller's reference and the gimbal's start); vehicle at rest.
+    step : float
+        Communication step [s].
+    coulomb : bool
+        Keep the gimbal's Coulomb friction (default: ``fc = 0``, the sliding view).
+    fmus : dict, optional
+        ``{model name: .fmu path}`` to use instead of the built-in names.
+    """
+    op = op or OperatingPoint()
+    fmus = fmus or {}
+    if axis not in JOINTS:
+        raise ValueError(f"axis must be one of {JOINTS}")
+    _, _, stop = schedule(omega_start, omega_stop, n_steps, cycles, settle)
+    n = int(np.ceil(stop[-1] / step))
+    Kv3, lam3 = np.broadcast_to(Kv, 3), np.broadcast_to(lam, 3)
+    gimbal = {"q0_az": float(op.q[0]), "q0_cl": float(op.q[1]), "q0_el": float(op.q[2]),
+              **{k: float(v) for k, v in op.parameters.items()}}
+    if not coulomb:
+        gimbal.update(fc_az=0.0, fc_cl=0.0, fc_el=0.0)
+    from models import kinematics as kin
+    az, el = kin.direction_az_el(kin.boresight_ned(np.asarray(op.q, float), op.attitude))
+    ctrl = {"ref_az": float(az), "ref_el": float(el), "adapt": 0, "rf_enable": 0, "Kz": 0.0,
+            **{f"kv_{j}": float(Kv3[i]) for i, j in enumerate(JOINTS)},
+            **{f"lambda_{j}": float(lam3[i]) for i, j in enumerate(JOINTS)}}
+    exc = {"mode": 1, "omega_start": omega_start, "omega_stop": omega_stop,
+           "n_steps": n_steps, "cycles": cycles, "settle": settle,
+           **{f"amplitude_{j}": (amplitude if j == axis else 0.0) for j in JOINTS}}
+    conns = [f"gimbal.{v}_{j} -> ctrl.{v}_{j}" for v in ("q", "dq") for j in JOINTS]
+    conns += [f"ctrl.tau_{j} -> gimbal.tau_{j}" for j in JOINTS]
+    conns += [f"exc.tau_{j} -> ctrl.tau_ext_{j}" for j in JOINTS]
+    return {
+        "name": f"frf_{axis}",
+        "description": f"Stepped-sine loop measurement, {axis} axis",
+        "connections": conns,
+        "experiment": {"start": 0.0, "stop": n * step, "step": step},
+        "components": {
+            "exc": {"fmu": fmus.get("Excitation", "Excitation"), "parameters": exc},
+            "ctrl": {"fmu": fmus.get("NnController", "NnController"), "parameters": ctrl},
+            "gimbal": {"fmu": fmus.get("SotmGimbal", "SotmGimbal"), "parameters": gimbal},
+        },
+        "record": {"variables": [f"exc.tau_{axis}", f"ctrl.tau_{axis}",
+                                 f"gimbal.dq_{axis}"]},
+    }
+
+
+def _loop_delay_steps(system) -> int:
+    """0 when the controller is evaluated before the plant within a step, else 1."""
+    order = list(system.order) if hasattr(system, "order") else []
+    names = [getattr(o, "name", o) for o in order]
+    if "ctrl" in names and "gimbal" in names:
+        return 0 if names.index("ctrl") < names.index("gimbal") else 1
+    return 0
+
+
+def measure_loop_frf(axis: str = "el", omega=None, amplitude: float = 0.5,
+                     op: OperatingPoint | None = None, cycles: int = 2,
+                     settle: float = 1.5, step: float = 1e-3, coulomb: bool = False,
+                     Kv=PAPER_KV, lam=PAPER_LAMBDA, fmus: dict | None = None) -> MeasuredFRF:
+    """Run the stepped sine through the master and estimate L, S, T of ``axis``.
+
+    Parameters
+    ----------
+    omega : (start, stop, n), optional
+        Log-spaced table (default 1-30 rad/s, 7 steps).
+    Other parameters as :func:`frf_scenario`.
+    """
+    from cosim.master import Master
+    from cosim.scenario import parse_scenario
+    from cosim.system import bind
+
+    w0, w1, n = omega or (1.0, 30.0, 7)
+    doc = frf_scenario(axis, w0, w1, n, amplitude, cycles, settle, op, step, coulomb,
+                       Kv, lam, fmus)
+    system = bind(parse_scenario(doc), None)
+    result = Master(system).run()
+    if not result.ok:
+        raise RuntimeError(f"FRF run failed: {result.error}")
+    df = result.data
+    t = df["time"].to_numpy()
+    d = df[f"exc.tau_{axis}"].to_numpy()
+    u = df[f"ctrl.tau_{axis}"].to_numpy()
+    dq = df[f"gimbal.dq_{axis}"].to_numpy()
+    om, t0s, t1s = schedule(w0, w1, n, cycles, settle)
+    Dk = np.array([fourier_coefficient(t, d, w, a, b) for w, a, b in zip(om, t0s, t1s)])
+    Uk = np.array([fourier_coefficient(t, u, w, a, b) for w, a, b in zip(om, t0s, t1s)])
+    speed = max(float(np.max(np.abs(dq[(t >= a) & (t < b)]))) for a, b in zip(t0s, t1s))
+    S = Uk / Dk
+    L = (Dk - Uk) / Uk
+    return MeasuredFRF(axis=axis, omega=om, L=control.frd(L, om), S=control.frd(S, om),
+                       T=control.frd(1 - S, om), amplitude=amplitude, h=step,
+                       delay_steps=_loop_delay_steps(system), peak_speed=speed, data=df)
