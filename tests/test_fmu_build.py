@@ -125,3 +125,8 @@ def test_rebuild_from_the_sources_in_the_fmu(built_fmus):
             s.free()
             results.append(np.array(ys))
     assert results[0].tobytes() == results[1].tobytes()
+
+
+def test_largest_fmu_compiles_in_under_10_s(tmp_path, fmu_blocks):
+    result = fb.build(fmu_blocks["SotmGimbal"], tmp_path, force=True)
+    assert result.built and result.compile_seconds < 10
