@@ -231,8 +231,7 @@ def test_multirate_component_steps_every_k_base_steps(write_scenario, alg):
         n = 4 * m
         u = math.sin(4 * t[n + 1]) if alg == "gauss-seidel" else math.sin(4 * t[n])
         y.append(a * y[-1] + (1 - a) * u)
-    expected = np.repeat(y, 4)[: len(t)]  # outputs hold between its steps
-    expected = np.concatenate([[0.0], np.repeat(y[1:], 4)])
+    expected = np.concatenate([[0.0], np.repeat(y[1:], 4)])  # held between its steps
     np.testing.assert_allclose(df["lag.y"], expected, atol=1e-14)
     np.testing.assert_allclose(df["src.y"], np.sin(4 * t), atol=1e-14)
 
