@@ -5,7 +5,9 @@ scenario lists the names it wants (``metrics = ["final_values", "pointing"]``).
 ``data`` is the run's DataFrame (``time`` and ``comp.var`` columns), ``info`` a dict
 with the run's name, status, steps, wall_s and the RunResult's ``info`` entries.
 Metrics must not raise on a failed or empty run; if one does, its error is put
-into the summary instead of losing the run.
+into the summary instead of losing the run. A metric is found by its registered
+name (modules in :data:`PLUGIN_MODULES` are imported first, so their
+``@register`` calls have run) or as ``"package.module:function"``.
 
 Example::
 
@@ -25,7 +27,7 @@ import numpy as np
 
 from .errors import ScenarioError, did_you_mean
 
-__all__ = ["register", "get", "available", "evaluate", "METRICS"]
+__all__ = ["register", "get", "available", "evaluate", "METRICS", "PLUGIN_MODULES"]
 
 #: name -> function(data, info) -> dict
 METRICS: dict[str, Callable] = {}
@@ -48,7 +50,18 @@ def register(name: str, func: Callable | None = None):
 
 
 def get(name: str) -> Callable:
-    """The metric called ``name``; ScenarioError with suggestions otherwise."""
+    """The metric called ``name``; ScenarioError with suggestions otherwise.
+
+    ``"package.module:function"`` imports the module and registers the function
+    under that name, so a scenario can use metrics defined anywhere.
+    """
+    if ":" in name and name not in METRICS:
+        import importlib
+        mod, _, attr = name.partition(":")
+        try:
+            register(name, getattr(importlib.import_module(mod), attr))
+        except (ImportError, AttributeError) as e:
+            raise ScenarioError(f"metric {name!r}: {e}") from None
     _load_plugins()
     if name not in METRICS:
         raise ScenarioError(did_you_mean(name, METRICS, "metric"))
@@ -61,11 +74,14 @@ def available() -> list[str]:
     return sorted(METRICS)
 
 
+#: Modules imported before a metric is looked up; importing them registers their
+#: metrics (scenario-specific ones live outside cosim). Missing modules are skipped.
+PLUGIN_MODULES = ["analysis.metrics"]
+
+
 def _load_plugins():
-    # scenario-specific metrics live outside cosim (e.g. the lead's pointing metrics);
-    # importing them registers them. A missing module is not an error.
     import importlib
-    for mod in ("analysis.metrics",):
+    for mod in PLUGIN_MODULES:
         try:
             importlib.import_module(mod)
         except ImportError:
