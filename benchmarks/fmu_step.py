@@ -146,8 +146,13 @@ static const double P[] = {arr(p)};
     from fmpy import read_model_description
 
     guid = read_model_description(str(fmu_path)).guid
-    out = subprocess.run([str(exe), str(lib), guid], check=True, capture_output=True, text=True)
-    return {k: float(v) for k, v in (line.split() for line in out.stdout.splitlines())}
+    best: dict[str, float] = {}
+    for _ in range(3):  # separate runs, best of each: the machine is shared
+        out = subprocess.run([str(exe), str(lib), guid], check=True, capture_output=True,
+                             text=True)
+        for key, value in (line.split() for line in out.stdout.splitlines()):
+            best[key] = min(best.get(key, np.inf), float(value))
+    return best
 
 
 def _python_paths(fmu_path: Path, n_calls: int = 20000) -> dict[str, float]:

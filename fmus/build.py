@@ -48,7 +48,7 @@ from .codegen import WRAPPER_DIR, WRAPPER_SOURCES, casadi_sources, model_header
 from .documentation import documentation_html
 from .model_description import GUID_PLACEHOLDER, model_description
 
-__all__ = ["BuildError", "BuildResult", "build_fmu", "build_all", "ensure_built",
+__all__ = ["BuildError", "BuildResult", "build", "build_fmu", "build_all", "ensure_built",
            "default_out_dir", "find_compiler", "fmi_headers_dir", "generate_files",
            "stored_hash", "cli_build", "CFLAGS", "FMI_HEADERS", "HASH_FILE"]
 
@@ -341,7 +341,24 @@ def build_all(out_dir: str | os.PathLike | None = None, names: Iterable[str] | N
 
 
 def ensure_built(name: str, out_dir: str | os.PathLike | None = None) -> Path:
-    """Path of the FMU of catalog block ``name``, building it if missing or stale."""
+    """Path of the FMU of catalog block ``name``, building it if missing or stale.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`models.catalog.BLOCKS`.
+    out_dir : path, optional
+        Folder of the FMU; :func:`default_out_dir` if omitted.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    BuildError
+        Unknown name, no compiler, or a compile error.
+    """
     (factory,) = _select([name]).values()
     return build(factory(), out_dir).path
 
