@@ -7,6 +7,8 @@ from typing import Callable
 from .base_motion import base_motion_block
 from .beacon import beacon_block
 from .block import Block
+from .controllers.nn_controller import nn_controller_block
+from .controllers.pd_step_track import pd_step_track_block
 from .excitation import excitation_block
 from .gimbal import gimbal_block
 
@@ -17,6 +19,8 @@ BLOCKS: dict[str, Callable[[], Block]] = {
     "BaseMotion": base_motion_block,
     "SotmGimbal": gimbal_block,
     "RfBeacon": beacon_block,
+    "NnController": nn_controller_block,
+    "PdStepTrack": pd_step_track_block,
     "Excitation": excitation_block,
 }
 

@@ -156,19 +156,24 @@ def _per_axis(prefix, unit, description, start, lo, hi):
                                  ("el", "elevation")))
 
 
-CONTROLLER_COMMON = (
+def _controller_common(kv, lam):
+    return (
     _angle("ref_az", "Look azimuth the pointing computer believes in (NED).",
            160.6, -360.0, 360.0),
     _angle("ref_el", "Look elevation the pointing computer believes in.", 40.7, -10.0, 89.0),
-    *_per_axis("kv", "N.m.s/rad", "PD gain Kv", 20.0, 0.0, 1e4),
-    *_per_axis("lambda", "1/s", "Filtered-error gain lambda", 5.0, 0.0, 1e3),
+    *_per_axis("kv", "N.m.s/rad", "PD gain Kv", kv, 0.0, 1e4),
+    *_per_axis("lambda", "1/s", "Filtered-error gain lambda", lam, 0.0, 1e3),
     Variable("tau_max", "N.m", "Actuator torque limit (the output saturates there).",
              100.0, 0.1, 1e4),
     Variable("rf_max", "V", "Beacon receiver level at the signal maximum (for eRF).",
              10.0, 0.1, 10.0),
     Variable("rf_enable", "1", "1: use the beacon (v_rf / step track); 0: position loop "
              "only.", 1, 0, 1, type="Integer"),
-)
+    )
+
+
+#: The paper's PD part, Kv = 20 and lambda = 5.
+CONTROLLER_COMMON = _controller_common(20.0, 5.0)
 
 NN_CONTROLLER = CONTROLLER_COMMON + (
     Variable("variant", "1", "0: the paper's equations as printed (literal); 1: the "
@@ -198,7 +203,12 @@ NN_CONTROLLER = CONTROLLER_COMMON + (
              "(no lock).", 1.0, 0.0, 10.0),
 )
 
-PD_STEP_TRACK = CONTROLLER_COMMON + (
+# The baseline's PD gains cannot be the paper's: Kv lambda = 100 N.m/rad gives 0.26 N.m
+# for a 0.15 deg step-track move, below the 0.3-0.4 N.m of Coulomb friction, and the
+# antenna never moves (measured: no run acquires). Kv = 200, lambda = 10 (2000 N.m/rad,
+# 32 rad/s, overdamped on 2 kg.m2) is a classical stiff position loop: Coulomb then
+# leaves 0.01 deg of static error.
+PD_STEP_TRACK = _controller_common(200.0, 10.0) + (
     _angle("step_initial", "Step-track initial step.", 0.15, 0.0, 5.0),
     _angle("step_min", "Step-track smallest step.", 0.005, 0.0, 5.0),
     _angle("step_max", "Step-track largest step.", 0.3, 0.0, 5.0),

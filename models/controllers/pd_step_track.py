@@ -1,0 +1,100 @@
+"""The ``PdStepTrack`` block: the classical approach the paper contrasts with.
+
+A PD position loop ``tau = Kv (de + lambda e)`` on the joints, its reference the IK of
+the look direction (attitude-compensated, as in ``NnController``), and a step-track
+scanner that moves the look direction toward the beacon maximum: a hill climb on the
+beacon voltage, one axis at a time (cross-elevation, elevation). Each move is a step
+on one axis; after a dwell the level is compared with the level before that move:
+better keeps the direction (the step grows by ``step_grow``), worse reverses it (the
+step shrinks by ``step_shrink``), within ``[step_min, step_max]``.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from ..block import Block, Variable
+from ..parameters import PD_STEP_TRACK
+from .common import (CONTROLLER_INPUTS, saturate, split_inputs, torque_outputs,
+                     tracking_error)
+from .reference import joint_reference
+
+__all__ = ["pd_step_track_block", "MAX_STEP"]
+
+MAX_STEP = 1e-3
+
+# state: look offset (xel, el) | step sizes (xel, el) | directions | axis | timer | rf before
+_N_STATE = 9
+
+_DIAGNOSTICS = (
+    Variable("offset_xel", "rad", "Step-track offset of the look direction, "
+             "cross-elevation.", display_unit="deg"),
+    Variable("offset_el", "rad", "Step-track offset of the look direction, elevation.",
+             display_unit="deg"),
+    Variable("step_xel", "rad", "Current step, cross-elevation.", display_unit="deg"),
+    Variable("step_el", "rad", "Current step, elevation.", display_unit="deg"),
+    Variable("axis", "1", "Axis being stepped: 0 cross-elevation, 1 elevation."),
+)
+
+
+def _look(x, P):
+    el = P["ref_el"] + x[1]
+    return ca.vertcat(P["ref_az"] + x[0] / ca.cos(el), el)
+
+
+def pd_step_track_block() -> Block:
+    """Build the ``PdStepTrack`` block."""
+    t, h = ca.SX.sym("t"), ca.SX.sym("h")
+    x = ca.SX.sym("x", _N_STATE)
+    u = ca.SX.sym("u", len(CONTROLLER_INPUTS))
+    p = ca.SX.sym("p", len(PD_STEP_TRACK))
+    P = {v.name: p[i] for i, v in enumerate(PD_STEP_TRACK)}
+    s = split_inputs(u)
+
+    qd, dqd, _ = joint_reference(t, _look(x, P), s["attitude"], s["w"], s["dw"])
+    lam = ca.vertcat(P["lambda_az"], P["lambda_cl"], P["lambda_el"])
+    kv = ca.vertcat(P["kv_az"], P["kv_cl"], P["kv_el"])
+    e, de = tracking_error(qd, dqd, s["q"], s["dq"])
+    tau = saturate(kv * (de + lam * e) + s["tau_ext"], P["tau_max"])
+    output = ca.Function("output", [t, x, u, p],
+                         [ca.vertcat(tau, qd, x[0:4], x[6])], ["t", "x", "u", "p"], ["y"])
+
+    # -- the step-track state machine, advanced once per step -----------------------
+    offset, step, direction = x[0:2], x[2:4], x[4:6]
+    axis, timer, rf_before = x[6], x[7], x[8]
+    timer_next = timer + h
+    decide = ca.logic_and(timer_next >= P["dwell"] - 1e-12, P["rf_enable"] > 0.5)
+    on_axis = ca.vertcat(axis < 0.5, axis >= 0.5)          # one-hot of the axis just moved
+    better = s["rf"] > rf_before
+    step_judged = ca.if_else(better, ca.fmin(step * P["step_grow"], P["step_max"]),
+                             ca.fmax(step * P["step_shrink"], P["step_min"]))
+    dir_judged = ca.if_else(better, direction, -direction)
+    step_new = ca.if_else(on_axis, step_judged, step)
+    dir_new = ca.if_else(on_axis, dir_judged, direction)
+    axis_new = 1 - axis
+    moving = ca.vertcat(axis_new < 0.5, axis_new >= 0.5)  # the next axis takes a step
+    offset_new = offset + moving * dir_new * step_new
+    x_decided = ca.vertcat(offset_new, step_new, dir_new, axis_new, 0.0, s["rf"])
+    x_waiting = ca.vertcat(x[0:7], timer_next, rf_before)
+    step_fn = ca.Function("step", [t, x, u, p, h], [ca.if_else(decide, x_decided, x_waiting)],
+                          ["t", "x", "u", "p", "h"], ["x_next"])
+
+    # first move at start: a step on cross-elevation, judged after one dwell
+    first = P["step_initial"] * (P["rf_enable"] > 0.5)
+    x0 = ca.vertcat(first, 0, P["step_initial"], P["step_initial"], 1, 1, 0, 0, u[6])
+    states = tuple(Variable(n, un, d) for n, un, d in (
+        ("x_offset_xel", "rad", "Look offset, cross-elevation."),
+        ("x_offset_el", "rad", "Look offset, elevation."),
+        ("x_step_xel", "rad", "Step, cross-elevation."), ("x_step_el", "rad", "Step, elevation."),
+        ("x_dir_xel", "1", "Direction, cross-elevation."), ("x_dir_el", "1", "Direction, elevation."),
+        ("x_axis", "1", "Axis just moved."), ("x_timer", "s", "Time since the last move."),
+        ("x_rf_before", "V", "Beacon level before the last move.")))
+    return Block(
+        name="PdStepTrack",
+        description=("Classical SOTM control: PD position loop on the IK reference plus a "
+                     "step-track hill climb on the beacon level."),
+        parameters=PD_STEP_TRACK, inputs=CONTROLLER_INPUTS,
+        outputs=torque_outputs() + _DIAGNOSTICS, states=states,
+        init=ca.Function("init", [t, u, p], [x0], ["t", "u", "p"], ["x0"]),
+        step=step_fn, output=output, max_step=MAX_STEP,
+    )
