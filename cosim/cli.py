@@ -61,39 +61,33 @@ def _run(p):
     return _do_run
 
 
+class _Bar:
+    """tqdm progress bar on stderr (silent when stderr is not a terminal)."""
+
+    def __init__(self, name, total, disable):
+        from tqdm import tqdm
+        self.bar = tqdm(total=total, desc=name, unit="step", file=sys.stderr,
+                        disable=True if disable else None, leave=False)
+        self.last = 0
+
+    def update(self, done, total):
+        self.bar.update(done - self.last)
+        self.last = done
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.bar.close()
+
+
 def _do_run(args) -> int:
-    from tqdm import tqdm
-
-    from .master import Master
-    from .metrics import evaluate, get
-    from .results import write_run, write_summary
-    from .scenario import find_scenario, load_scenario
-    from .system import bind
-
-    sc = load_scenario(find_scenario(args.scenario))
-    sc = sc.with_experiment(args.stop_time, args.step, args.algorithm)
-    for m in sc.metrics:
-        get(m)  # unknown metric names fail before any run
-    cases = [sc.case(c) for c in args.case] if args.case else sc.cases
-    systems = [bind(sc, c.name) for c in cases]  # every case checked before the first runs
+    from .runner import as_scenario, run_scenario
+    sc = as_scenario(args.scenario, args.stop_time, args.step, args.algorithm)
     out = Path(args.out) if args.out else Path("results") / sc.name
-    results, files = [], []
-    for system in systems:
-        master = Master(system)
-        bar = tqdm(total=master.nsteps, desc=system.case.name, unit="step", file=sys.stderr,
-                   disable=True if args.no_progress else None, leave=False)
-        last = [0]
-
-        def progress(done, total, bar=bar, last=last):
-            bar.update(done - last[0])
-            last[0] = done
-
-        r = master.run(progress=progress)
-        bar.close()
-        evaluate(r, sc.metrics)
-        files.append(write_run(r, out, args.format))
-        results.append(r)
-        write_summary(results, out, sc.name, files)  # rewritten after each run
+    results = run_scenario(sc, args.case, out, args.format,
+                           progress_factory=lambda name, total: _Bar(name, total,
+                                                                     args.no_progress))
     _table(results, out)
     failed = [r for r in results if not r.ok]
     for r in failed:

@@ -51,7 +51,7 @@ import numpy as np
 from .errors import ScenarioError, SimulationError
 from .system import TYPES, System
 
-__all__ = ["Master", "RunResult", "simulate"]
+__all__ = ["Master", "RunResult"]
 
 _GETSET = CFUNCTYPE(c_int, c_void_p, c_void_p, c_size_t, c_void_p)
 _DOSTEP = CFUNCTYPE(c_int, c_void_p, c_double, c_double, c_int)
@@ -519,32 +519,3 @@ class Master:
     @staticmethod
     def _fail_hook(comp, call, t, status, n):
         raise _StepFailure(comp, call, t, status, n)
-
-
-def simulate(scenario, case: str | None = None, progress=None, **overrides) -> RunResult:
-    """Bind and run one case of a scenario (a path or a Scenario); metrics included.
-
-    Parameters
-    ----------
-    scenario : str, Path or Scenario
-    case : str, optional
-        Case name (default: the first).
-    progress : callable, optional
-        ``progress(done, total)``.
-    **overrides
-        ``stop``, ``step``, ``algorithm`` for the experiment.
-
-    Returns
-    -------
-    RunResult
-    """
-    from .metrics import evaluate
-    from .scenario import Scenario, load_scenario
-    from .system import bind
-    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    if any(v is not None for v in overrides.values()):
-        sc = sc.with_experiment(**overrides)
-    system = bind(sc, case)
-    result = Master(system).run(progress=progress)
-    evaluate(result, sc.metrics)
-    return result

@@ -1,0 +1,107 @@
+"""Running a whole scenario: every case (or some), metrics, result files.
+
+This is what ``cosim run`` does, as a library call::
+
+    from cosim import run_scenario, simulate
+    results = run_scenario("paper", out="results/paper")    # all cases, files written
+    r = simulate("open_loop_demo", case="still_base", stop=2.0)   # one case, in memory
+    r.data["gimbal.q_az"], r.metrics, r.status
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .master import Master, RunResult
+from .metrics import evaluate, get
+from .results import write_run, write_summary
+from .scenario import Scenario, find_scenario, load_scenario
+from .system import bind
+
+__all__ = ["simulate", "run_scenario", "as_scenario"]
+
+
+def as_scenario(scenario, stop=None, step=None, algorithm=None) -> Scenario:
+    """A Scenario from a path, a built-in name or a Scenario, with experiment overrides."""
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(find_scenario(scenario))
+    if any(v is not None for v in (stop, step, algorithm)):
+        sc = sc.with_experiment(stop, step, algorithm)
+    return sc
+
+
+def simulate(scenario, case: str | None = None, progress=None, stop=None, step=None,
+             algorithm=None) -> RunResult:
+    """Bind and run one case (default: the first) in memory, metrics included.
+
+    Parameters
+    ----------
+    scenario : str, Path or Scenario
+        A ``.toml``/``.ssp`` path, a built-in scenario name, or a Scenario.
+    case : str, optional
+    progress : callable, optional
+        ``progress(done, total)`` between chunks of steps.
+    stop, step : float, optional
+        Experiment overrides [s].
+    algorithm : {"gauss-seidel", "jacobi"}, optional
+
+    Returns
+    -------
+    RunResult
+        Check ``.status``: an FMU failure does not raise.
+    """
+    sc = as_scenario(scenario, stop, step, algorithm)
+    for m in sc.metrics:
+        get(m)
+    result = Master(bind(sc, case)).run(progress=progress)
+    evaluate(result, sc.metrics)
+    return result
+
+
+def run_scenario(scenario, cases=None, out=None, fmt: str = "parquet", stop=None,
+                 step=None, algorithm=None, progress_factory=None) -> list[RunResult]:
+    """Run cases of a scenario, write ``<out>/<case>.<fmt>`` and ``<out>/summary.json``.
+
+    Every case is bound (and so checked) before the first one runs.
+
+    Parameters
+    ----------
+    scenario : str, Path or Scenario
+    cases : list of str, optional
+        Case names (default: all, in file order).
+    out : path, optional
+        Results folder; None writes nothing.
+    fmt : {"parquet", "csv"}
+    stop, step, algorithm : optional
+        Experiment overrides.
+    progress_factory : callable, optional
+        ``progress_factory(case_name, total_steps)`` returning a context manager
+        with ``update(done, total)``; the CLI passes a tqdm bar.
+
+    Returns
+    -------
+    list of RunResult
+    """
+    sc = as_scenario(scenario, stop, step, algorithm)
+    for m in sc.metrics:
+        get(m)  # unknown metric names fail before any run
+    chosen = [sc.case(c) for c in cases] if cases else sc.cases
+    systems = [bind(sc, c.name) for c in chosen]
+    results, files = [], []
+    for system in systems:
+        master = Master(system)
+        if progress_factory is None:
+            r = master.run()
+        else:
+            with progress_factory(system.case.name, master.nsteps) as bar:
+                r = master.run(progress=bar.update)
+        evaluate(r, sc.metrics)
+        results.append(r)
+        if out is not None:
+            files.append(write_run(r, out, fmt))
+            write_summary(results, out, sc.name, files)  # rewritten after every run
+    return results
+
+
+def default_out(scenario) -> Path:
+    """``results/<scenario name>``."""
+    return Path("results") / as_scenario(scenario).name
