@@ -72,8 +72,9 @@ class OperatingPoint:
         """One line for people (degrees)."""
         q = np.rad2deg(self.q)
         a = np.rad2deg(self.attitude)
+        w = ", ".join(f"{float(v):.4g}" for v in self.w)
         return (f"q = ({q[0]:.1f}, {q[1]:.1f}, {q[2]:.1f}) deg, attitude = ({a[0]:.1f}, "
-                f"{a[1]:.1f}, {a[2]:.1f}) deg, w = {tuple(np.round(self.w, 4))} rad/s")
+                f"{a[1]:.1f}, {a[2]:.1f}) deg, w = ({w}) rad/s")
 
 
 def parameter_vector(overrides: dict | None = None) -> np.ndarray:

@@ -83,7 +83,8 @@ class Margins:
     stability_margin : float
         Smallest distance of the Nyquist curve to -1, ``1 / Ms``.
     ms, ms_rad_s : float
-        Peak sensitivity ``||S||_inf`` and where it occurs.
+        Peak sensitivity ``||S||_inf`` and where it occurs (``inf`` when the
+        supremum is the high-frequency limit 1, approached from below).
     bandwidth_rad_s : float
         Closed-loop bandwidth: where ``|T|`` first falls 3 dB (``10^(-3/20)``, the
         ``control.bandwidth`` convention) below its DC value.
@@ -108,6 +109,11 @@ def _peak(sys, omega):
     """``max |sys(jw)|`` on the grid, refined by a bounded search around the grid peak."""
     mag = np.abs(sys(1j * omega)).ravel()
     k = int(np.argmax(mag))
+    # the supremum may be the high-frequency limit |D| (|S| -> 1 for a strictly
+    # proper loop), approached from below: then it is reached at w = inf
+    limit = float(np.max(np.abs(np.asarray(control.ss(sys).D)))) if sys.nstates else 0.0
+    if limit >= mag[k] and mag[-1] >= mag[k] * (1 - 1e-6):
+        return limit, float("inf")
     lo, hi = np.log(omega[max(k - 1, 0)]), np.log(omega[min(k + 1, len(omega) - 1)])
     if hi <= lo:
         return float(mag[k]), float(omega[k])

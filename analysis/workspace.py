@@ -24,6 +24,7 @@ QUANTITIES = {"phase_margin_deg": "phase margin [deg]",
               "crossover_rad_s": "crossover [rad/s]",
               "bandwidth_rad_s": "bandwidth [rad/s]",
               "ms": "Ms [-]",
+              "disk_margin": "disk margin [-]",
               "J_eff": "J_eff [kg.m2]"}
 
 
@@ -57,7 +58,7 @@ class WorkspaceSweep:
         return v.max(axis=0) - v.min(axis=0)
 
     def plot(self, fig=None, quantities=("phase_margin_deg", "crossover_rad_s",
-                                          "bandwidth_rad_s", "ms")):
+                                          "bandwidth_rad_s", "disk_margin")):
         """One panel per quantity, one line per axis."""
         import matplotlib.pyplot as plt
         fig = fig or plt.figure(figsize=(10, 6))

@@ -28,6 +28,7 @@ CASES = [  # J [kg.m2], b [N.m.s/rad], Kv, lambda
     (0.5, 0.1, 20.0, 5.0),
     (10.0, 2.0, 50.0, 2.0),
     (2.0, 150.6, 20.0, 5.0),   # the sticking view: Coulomb slope as damping
+    (10.0, 0.1, 5.0, 10.0),    # lightly damped: PM ~ 13 deg, Ms ~ 4.5 at a finite w
 ]
 
 

@@ -1,0 +1,90 @@
+"""The HTML report: every section, self-contained, numbers equal to the analysis."""
+
+import json
+import math
+import re
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from analysis.loops import analyze_loops
+from analysis.report import SECTIONS, build_report, main, scenario_context
+
+JSON_KEYS = {"axis", "J_eff", "b_eff", "Kv", "lambda", "phase_margin_deg", "gain_margin_db",
+             "crossover_rad_s", "bandwidth_rad_s", "ms", "frf_max_mag_err_db",
+             "frf_max_phase_err_deg"}
+
+
+@pytest.fixture(scope="module")
+def fake_results(tmp_path_factory):
+    """A results folder with one run whose pointing error leaves 0.2 deg at t = 1.5 s."""
+    d = tmp_path_factory.mktemp("results")
+    t = np.arange(0, 3.001, 0.01)
+    err_deg = np.where(t < 1.5, 1.0 - 0.8 * t / 1.5 + 0.01, 0.05)
+    pd.DataFrame({"time": t, "gimbal.az_eq": np.deg2rad(160 + 0.1 * t),
+                  "gimbal.el_eq": np.deg2rad(40 + 0.2 * t),
+                  "beacon.pointing_error": np.deg2rad(err_deg)}).to_csv(d / "start_a.csv",
+                                                                         index=False)
+    return d
+
+
+@pytest.fixture(scope="module")
+def report(built_fmus, fake_results, tmp_path_factory):
+    fmus = {k: str(v) for k, v in built_fmus.items()}
+    if "NnController" not in fmus:
+        from fmus.build import build_fmu
+        from models.controllers.nn_controller import nn_controller_block
+        fmus["NnController"] = str(build_fmu(nn_controller_block(),
+                                             tmp_path_factory.mktemp("ctrl")))
+    rep = build_report("open_loop_demo", fake_results, measure=True, frf_points=3, fmus=fmus)
+    out = tmp_path_factory.mktemp("report")
+    page, js = rep.write(out)
+    return page.read_text(), json.loads(js.read_text())
+
+
+def test_report_has_every_section_and_no_external_reference(report):
+    page, _ = report
+    for sid, title in SECTIONS:
+        assert f'id="{sid}"' in page, sid
+    # ':' is not in the base64 alphabet, so this cannot hit inside an image
+    assert "http:" not in page and "https:" not in page
+    srcs = re.findall(r'src="([^"]*)"', page)
+    assert len(srcs) >= 9 and all(s.startswith("data:image/png;base64,") for s in srcs)
+    assert "<script" not in page and "<link" not in page
+
+
+def test_report_json_matches_the_analysis(report):
+    _, js = report
+    assert [a["axis"] for a in js["axes"]] == ["az", "cl", "el"]
+    ctx = scenario_context("open_loop_demo")
+    la = analyze_loops(ctx.op)
+    for row, ax in zip(js["axes"], la.axes):
+        assert JSON_KEYS <= set(row)
+        assert row["phase_margin_deg"] == pytest.approx(ax.margins.phase_margin_deg, abs=1e-9)
+        assert row["J_eff"] == pytest.approx(ax.J_eff, rel=1e-12)
+        assert row["gain_margin_db"] is None  # infinite: no phase crossover
+        assert row["Kv"] == 20.0 and row["lambda"] == 5.0
+        # the measurement ran and met its targets
+        assert row["frf_max_mag_err_db"] < 0.5 and row["frf_max_phase_err_deg"] < 3.0
+    assert set(js["base_motion_rejection_db"]) == {"wx", "wy", "wz"}
+
+
+def test_report_reads_time_responses(report):
+    page, _ = report
+    sec = page.split('id="time-responses"')[1]
+    assert "start_a" in sec and "data:image/png" in sec
+    # the table states when the error last left 0.2 deg: 1.5 s in the fake run
+    cells = re.findall(r"<td>([^<]*)</td>", sec)
+    i = cells.index("start_a")
+    assert float(cells[i + 3]) == pytest.approx(1.5, abs=0.011)
+
+
+def test_report_says_when_results_are_missing(tmp_path, capsys):
+    rc = main(["open_loop_demo", "--no-measure", "--results", str(tmp_path / "none"),
+               "--out", str(tmp_path / "out")])
+    assert rc == 0
+    page = (tmp_path / "out" / "report.html").read_text()
+    assert "No results found" in page and "Not measured" in page
+    js = json.loads((tmp_path / "out" / "analysis.json").read_text())
+    assert all(a["frf_max_mag_err_db"] is None for a in js["axes"])
