@@ -56,3 +56,24 @@ def write_scenario(tmp_path, built_fmus):
         return path
 
     return write
+
+
+@pytest.fixture
+def edit_fmu(tmp_path, built_fmus):
+    """``edit_fmu(name, new_name, [(old, new), ...]) -> Path``: a copy of a built FMU
+    whose modelDescription.xml has the byte replacements applied (each must match)."""
+    import zipfile
+
+    def edit(name, new_name, replacements):
+        target = tmp_path / f"{new_name}.fmu"
+        with zipfile.ZipFile(built_fmus[name]) as src, zipfile.ZipFile(target, "w") as dst:
+            for item in src.infolist():
+                data = src.read(item)
+                if item.filename == "modelDescription.xml":
+                    for old, new in replacements:
+                        assert old in data, old
+                        data = data.replace(old, new)
+                dst.writestr(item, data)
+        return target
+
+    return edit

@@ -99,16 +99,10 @@ def test_export_ssp_then_run_it(cosim, tmp_path):
     assert np.array_equal(a.to_numpy(), b.to_numpy())
 
 
-def test_validate(cosim, built_fmus, tmp_path):
+def test_validate(cosim, built_fmus, edit_fmu):
     p = cosim("validate", built_fmus["Gain"], built_fmus["RfBeacon"])
     assert p.returncode == 0 and p.stdout.count(": OK") == 2
-    broken = tmp_path / "broken.fmu"
-    with zipfile.ZipFile(built_fmus["Gain"]) as src, zipfile.ZipFile(broken, "w") as dst:
-        for item in src.infolist():
-            data = src.read(item)
-            if item.filename == "modelDescription.xml":  # two variables, one name
-                data = data.replace(b'name="u"', b'name="k"')
-            dst.writestr(item, data)
+    broken = edit_fmu("Gain", "broken", [(b'name="u"', b'name="k"')])  # a name twice
     p = cosim("validate", broken)
     assert p.returncode == 1 and "broken.fmu" in p.stderr and "Traceback" not in p.stderr
     one_line_error(cosim("validate", "missing.fmu"), "FMU file not found: missing.fmu")
@@ -202,15 +196,10 @@ def test_error_input_to_input(cosim, write_scenario):
                    "gain.u is an input, not an output")
 
 
-def test_error_type_mismatch(cosim, write_scenario, built_fmus, tmp_path):
-    int_gain = tmp_path / "IntGain.fmu"  # the Gain with an Integer input (binding only)
-    with zipfile.ZipFile(built_fmus["Gain"]) as src, zipfile.ZipFile(int_gain, "w") as dst:
-        for item in src.infolist():
-            data = src.read(item)
-            if item.filename == "modelDescription.xml":
-                data = data.replace(b'<Real start="0.0" unit="1" />', b'<Integer start="0" />')
-                assert b"<Integer" in data
-            dst.writestr(item, data)
+def test_error_type_mismatch(cosim, write_scenario, edit_fmu):
+    # the Gain with an Integer input (enough for binding, which fails first)
+    int_gain = edit_fmu("Gain", "IntGain", [(b'<Real start="0.0" unit="1" />',
+                                             b'<Integer start="0" />')])
     path = write_scenario(GOOD.format(conn='"lag.y -> gain.u"', extra="").replace(
         "@Gain@", str(int_gain)))
     one_line_error(cosim("run", path), "type mismatch (Real -> Integer)")

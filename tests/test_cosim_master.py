@@ -312,3 +312,14 @@ def test_generated_loop_makes_one_set_and_one_get_per_component(write_scenario):
     body = m.loop_source.split("if n % E")[0]
     assert body.count("fmi2SetReal") == 2 and body.count("fmi2GetReal") == 2
     assert body.count("fmi2DoStep") == 2 and "take(" not in body  # contiguous: no gather
+
+
+def test_missing_dependencies_attribute_means_full_feedthrough(write_scenario, edit_fmu):
+    """FMI 2.0: an output without ``dependencies`` depends on all inputs, so two
+    such lags in a loop are an algebraic loop although each alone has none."""
+    lag = edit_fmu("FirstOrderLag", "LagNoDeps", [(b'<Unknown index="6" dependencies="" />',
+                                                   b'<Unknown index="6" />')])
+    text = LAGS.format(h=0.01, alg="jacobi", T1=0.5, T2_ms=200, k1=1, k2=-1, stop=0.1,
+                       interval=0.01).replace("@FirstOrderLag@", str(lag))
+    with pytest.raises(AlgebraicLoopError):
+        bind(load_scenario(write_scenario(text)))
