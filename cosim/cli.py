@@ -215,6 +215,12 @@ def _do_plot(args) -> int:
     return 0
 
 
+@command("report", "Write the HTML frequency-response report (analysis.report).")
+def _report(p):
+    from analysis.report import setup_parser
+    return setup_parser(p)
+
+
 # -- build -------------------------------------------------------------------------
 
 @command("build", "Build the built-in FMUs (fmus.build.build_all).")
