@@ -165,10 +165,10 @@ def main(argv=None) -> int:
               f"({loop / per * 1e6:.2f} us per component-step)")
         print(f"  loop on empty C functions       {min(empty) * 1e3:8.2f} ms "
               f"-> overhead {min(empty) / per * 1e6:.2f} us per component-step (incl. ctypes)")
-        print(f"  same, less ctypes call cost     "
-              f"{(min(empty) - args.steps * calls * c_gs) * 1e3:8.2f} ms "
-              f"-> overhead {(min(empty) / args.steps - calls * c_gs) / ncomp * 1e6:.2f} us "
-              f"per component-step")
+        n_ds = timer.by_name.get("fmi2DoStep", 0) // args.steps
+        marshal = args.steps * ((calls - n_ds) * c_gs + n_ds * c_ds)
+        print(f"  same, less ctypes call cost     {(min(empty) - marshal) * 1e3:8.2f} ms "
+              f"-> overhead {(min(empty) - marshal) / per * 1e6:.2f} us per component-step")
         print(f"  timed loop {timed * 1e3:.2f} ms, inside FMU calls {fmu * 1e3:.2f} ms "
               f"-> overhead {(timed - fmu) / per * 1e6:.2f} us per component-step")
 
