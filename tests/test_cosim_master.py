@@ -140,19 +140,50 @@ def test_jacobi_feedthrough_chain_delays_each_hop_by_one_step(write_scenario):
     np.testing.assert_allclose(df["lag.y"], y, atol=1e-13)
 
 
-def test_initialisation_propagates_in_feedthrough_order(write_scenario):
-    text = CHAIN.format(alg="jacobi").replace("stop = 1.0", "stop = 0.01").replace(
-        "A = 2.0, w = 5.0", "A = 2.0, w = 5.0").replace("[components.lag]", """
+INIT = """
+name = "init_order"
+connections = ["g2.y -> lag.u", "gain.y -> g2.u", "src.y -> gain.u"]
+[experiment]
+start = 0.1
+stop = 0.11
+step = 0.01
+algorithm = "jacobi"
+[components.lag]
+fmu = "@FirstOrderLag@"
 [components.g2]
 fmu = "@Gain@"
 parameters = { k = -0.5 }
-[components.lag]""").replace('"gain.y -> lag.u"]', '"gain.y -> lag.u", "gain.y -> g2.u"]')
-    text = text.replace('stop = 0.01', 'start = 0.1\nstop = 0.11')
-    df = run(write_scenario, text).data
-    # at the start time every gain output already reflects src(t0) through the chain
+[components.gain]
+fmu = "@Gain@"
+parameters = { k = 3.0 }
+[components.src]
+fmu = "@SineSource@"
+parameters = { A = 2.0, w = 5.0 }
+"""
+
+
+def test_initialisation_propagates_in_feedthrough_order(write_scenario):
+    """Listed sink first: at the start time every output already reflects src(t0)
+    through the two gains, and the lag's first step starts from that input."""
+    df = run(write_scenario, INIT).data
     s0 = 2 * math.sin(5 * 0.1)
     assert df["gain.y"].iloc[0] == pytest.approx(3 * s0, abs=1e-14)
     assert df["g2.y"].iloc[0] == pytest.approx(-1.5 * s0, abs=1e-14)
+    a = math.exp(-0.01)
+    assert df["lag.y"].iloc[1] == pytest.approx((1 - a) * -1.5 * s0, abs=1e-14)
+
+
+def test_integer_variables_are_recorded(write_scenario):
+    text = INIT.replace("[components.src]", """[record]
+variables = ["src.y", "beacon.seed", "beacon.pattern"]
+[components.beacon]
+fmu = "@RfBeacon@"
+parameters = { seed = 42 }
+[components.src]""")
+    df = run(write_scenario, text).data
+    assert df["beacon.seed"].dtype == np.int32 and list(df["beacon.seed"]) == [42, 42]
+    assert list(df["beacon.pattern"]) == [0, 0]
+    assert list(df.columns) == ["time", "src.y", "beacon.seed", "beacon.pattern"]
 
 
 LOOP = """
