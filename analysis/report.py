@@ -83,12 +83,15 @@ def scenario_context(scenario=None) -> ScenarioContext:
     path = find_scenario(scenario)
     sc = load_scenario(path)
     system = bind(sc, None)
-    gimbal, ctrl, ctrl_model = {}, {}, None
+    gimbal, ctrl, ctrl_model, beacon = {}, {}, None, None
     for c in system.components.values():
         if c.md.modelName == "SotmGimbal":
             gimbal = dict(c.values)
         elif c.md.modelName in _CONTROLLERS and ctrl_model is None:
             ctrl, ctrl_model = dict(c.values), c.md.modelName
+        elif c.md.modelName == "RfBeacon":
+            from models.parameters import BEACON
+            beacon = {**{v.name: v.start for v in BEACON}, **c.values}
     notes = []
     from models.parameters import GIMBAL
     names = {v.name for v in GIMBAL}
@@ -98,15 +101,21 @@ def scenario_context(scenario=None) -> ScenarioContext:
         from models.catalog import get_block
         defaults = {v.name: v.start for v in get_block(ctrl_model).parameters}
         P = {**defaults, **ctrl}
-        R = kin.look_rotation(P["ref_az"], P["ref_el"])
+        # the loop operates on the satellite once locked; before, at the believed look
+        if beacon is not None:
+            look = (beacon["sat_az"], beacon["sat_el"])
+            what = "the satellite (RfBeacon sat_az, sat_el)"
+        else:
+            look, what = (P["ref_az"], P["ref_el"]), f"{ctrl_model}'s look (ref_az, ref_el)"
+        R = kin.look_rotation(look[0], look[1])
         q_az, q_el, _ = kin.inverse_kinematics(R)
         q = (float(q_az), 0.0, float(q_el))
         Kv = tuple(float(P[f"kv_{j}"]) for j in ("az", "cl", "el"))
         lam = tuple(float(P[f"lambda_{j}"]) for j in ("az", "cl", "el"))
         ctrl = P
-        notes.append(f"Pose from {ctrl_model}'s look direction (ref_az, ref_el) = "
-                     f"({math.degrees(P['ref_az']):.1f}, {math.degrees(P['ref_el']):.1f}) "
-                     "deg by eqs (4)-(6), vehicle level and at rest.")
+        notes.append(f"Pose: the direction of {what} = ({math.degrees(look[0]):.2f}, "
+                     f"{math.degrees(look[1]):.2f}) deg, by eqs (4)-(6), vehicle level and "
+                     f"at rest. Controller of the first case: {ctrl_model}.")
     else:
         from models.parameters import by_name
         g = by_name(GIMBAL)
@@ -443,9 +452,14 @@ def _controller_section(ctx, la) -> str:
 
 
 def _time_responses(ctx, results_dir) -> str:
-    """Equivalent az/el and pointing error of every run found in the results folder."""
-    import numpy as np
+    """Equivalent az/el and pointing error of every run in the results folder.
+
+    Runs are grouped by controller model (from the result metadata) and by still /
+    moving base (from the run name), one figure per group: the paper's Figs. 3 and 4
+    (still) and 5 and 6 (moving).
+    """
     import matplotlib.pyplot as plt
+    import numpy as np
 
     from cosim.results import read_results
     folder = Path(results_dir) if results_dir else Path("results") / ctx.name
@@ -454,55 +468,51 @@ def _time_responses(ctx, results_dir) -> str:
     if not files:
         return _p(f"No results found in {folder}: run `cosim run {ctx.name}` first; the "
                   "time responses are not shown.")
-    runs = []
+    groups, rows = {}, []
     for f in files:
         df, meta = read_results(f)
-        runs.append((meta.get("name", f.stem), df))
-    out = []
-    fig, ax = plt.subplots(figsize=(7, 5))
-    n_traj = 0
-    for name, df in runs:
-        az = [c for c in df.columns if c.endswith(".az_eq")]
-        el = [c for c in df.columns if c.endswith(".el_eq")]
-        if az and el:
-            ax.plot(np.rad2deg(df[az[0]]), np.rad2deg(df[el[0]]), label=name)
-            n_traj += 1
-    ax.set_xlabel("equivalent azimuth [deg]")
-    ax.set_ylabel("equivalent elevation [deg]")
-    ax.set_title("Equivalent azimuth-elevation (Figs. 3 and 5)")
-    ax.grid(True, alpha=0.3)
-    if n_traj:
-        ax.legend(fontsize=7)
-        out.append(_png(fig))
-    else:
-        plt.close(fig)
-    fig, ax = plt.subplots(figsize=(8, 4.5))
-    rows = []
-    for name, df in runs:
+        name = meta.get("name", f.stem)
+        models = [v.get("model") for v in meta.get("fmus", {}).values()
+                  if v.get("model") in _CONTROLLERS]
+        base = "moving base" if "moving" in name else "still base" if "still" in name else ""
+        groups.setdefault((models[0] if models else "", base), []).append((name, df))
         pe = [c for c in df.columns if c.endswith(".pointing_error")]
-        if not pe:
-            continue
-        t, e = df["time"].to_numpy(), np.rad2deg(df[pe[0]].to_numpy())
-        ax.semilogy(t, np.maximum(e, 1e-4), label=name)
-        below = np.nonzero(e >= 0.2)[0]
-        t02 = t[below[-1] + 1] if len(below) and below[-1] + 1 < len(t) else (
-            t[0] if not len(below) else float("nan"))
-        rows.append((name, float(e[0]), float(e[-1]), float(t02)))
-    ax.axhline(0.2, color="k", ls="--", lw=0.7)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("pointing error [deg]")
-    ax.set_title("Pointing error (Figs. 4 and 6)")
-    ax.grid(True, which="both", alpha=0.3)
-    if rows:
-        ax.legend(fontsize=7)
+        if pe:
+            t, e = df["time"].to_numpy(), np.rad2deg(df[pe[0]].to_numpy())
+            above = np.nonzero(e >= 0.2)[0]
+            if not len(above):
+                t02 = float(t[0])
+            elif above[-1] + 1 < len(t):
+                t02 = float(t[above[-1] + 1])
+            else:
+                t02 = float("nan")  # still above at the end
+            rows.append((name, float(e[0]), float(e[-1]), t02))
+    out = []
+    for (model, base), runs in sorted(groups.items()):
+        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.5))
+        for name, df in runs:
+            az = [c for c in df.columns if c.endswith(".az_eq")]
+            el = [c for c in df.columns if c.endswith(".el_eq")]
+            pe = [c for c in df.columns if c.endswith(".pointing_error")]
+            if az and el:
+                ax1.plot(np.rad2deg(df[az[0]]), np.rad2deg(df[el[0]]), label=name)
+            if pe:
+                ax2.semilogy(df["time"], np.maximum(np.rad2deg(df[pe[0]]), 1e-4), label=name)
+        ax1.set_xlabel("equivalent azimuth [deg]")
+        ax1.set_ylabel("equivalent elevation [deg]")
+        ax2.axhline(0.2, color="k", ls="--", lw=0.7)
+        ax2.set_xlabel("time [s]")
+        ax2.set_ylabel("pointing error [deg]")
+        for a in (ax1, ax2):
+            a.grid(True, which="both", alpha=0.3)
+            a.legend(fontsize=7)
+        fig.suptitle(f"{model or 'runs'} {base}".strip() + " (paper Figs. "
+                     + ("5-6" if "moving" in base else "3-4") + ")")
+        fig.tight_layout()
         out.append(_png(fig))
-        out.insert(0, _table(("run", "initial error [deg]", "final error [deg]",
-                              "last time above 0.2 deg ends at [s]"), rows))
-    else:
-        plt.close(fig)
-    if not out:
-        return _p(f"Results in {folder} have no az_eq/el_eq or pointing_error columns.")
-    return _p(f"Runs read from {folder}: {', '.join(n for n, _ in runs)}.") + "".join(out)
+    table = _table(("run", "initial error [deg]", "final error [deg]",
+                    "below 0.2 deg for good from [s]"), rows) if rows else ""
+    return (_p(f"Runs read from {folder}: {len(files)}.") + table + "".join(out))
 
 
 # -- command line ---------------------------------------------------------------------------

@@ -7,8 +7,9 @@ Three modes (Integer parameter ``mode``), all starting at ``t_start`` and zero b
   ``omega_stop``; step ``k`` lasts ``settle`` rounded up to whole periods plus
   ``cycles`` periods, so every step starts and ends at zero phase (the torque is
   continuous) and its last ``cycles`` periods are free of the switching transient
-  once ``settle`` exceeds the loop's settling time. Zero after the last step. :func:`schedule` gives the same table in Python, for the
-  analysis that cuts the record into steps;
+  once ``settle`` exceeds the loop's settling time. Zero after the last step.
+  :func:`schedule` gives the same table in Python, for the analysis that cuts the
+  record into steps;
 * ``2`` multisine: the same frequencies at once, Schroeder phases
   ``-pi k (k - 1) / n``, each at ``A / sqrt(n)`` (same power as one sine of ``A``).
 

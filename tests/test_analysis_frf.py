@@ -16,7 +16,8 @@ def test_fourier_coefficient_recovers_a_sine_with_offset_and_harmonic():
     rng = np.random.default_rng(3)
     w, h = 7.3, 1e-3
     t = np.arange(0, 10, h)
-    x = 0.4 + 1.7 * np.cos(w * t + 0.6) + 0.3 * np.sin(3 * w * t) + 1e-3 * rng.standard_normal(len(t))
+    x = (0.4 + 1.7 * np.cos(w * t + 0.6) + 0.3 * np.sin(3 * w * t)
+         + 1e-3 * rng.standard_normal(len(t)))
     period = 2 * np.pi / w
     X = fourier_coefficient(t, x, w, 1.0, 1.0 + 5 * period)
     assert abs(X) == pytest.approx(1.7, rel=2e-3)
@@ -47,3 +48,32 @@ def test_measured_loop_matches_linear(fmu_paths, axis):
     # the measurement spans the loop: |L| from well above to well below 1
     Lm = np.abs(m.L.frdata[0, 0, :])
     assert Lm[0] > 5 and Lm[-1] < 0.5
+
+
+def test_excitation_block_follows_its_schedule():
+    from models.excitation import excitation_block, schedule
+    b = excitation_block()
+    kw = dict(omega_start=2.0, omega_stop=20.0, n_steps=3, cycles=2, settle=0.7)
+    p = b.parameter_vector(amplitude_cl=0.3, t_start=0.5, **kw)
+    om, t0, t1 = schedule(t_start=0.5, **kw)
+    begin = np.concatenate([[0.5], t1[:-1]])
+    # settle rounded up to whole periods; windows hold `cycles` whole periods
+    assert np.allclose((t0 - begin) * om / (2 * np.pi) % 1, 0, atol=1e-9)
+    assert np.allclose((t1 - t0) * om / (2 * np.pi), 2)
+    rng = np.random.default_rng(11)
+    for k in range(3):
+        for t in rng.uniform(begin[k], t1[k], 5):
+            y = b.outputs_at(t, [], [], p)
+            assert y[0] == 0 and y[2] == 0
+            assert y[1] == pytest.approx(0.3 * np.sin(om[k] * (t - begin[k])), abs=1e-12)
+    assert np.all(b.outputs_at(0.49, [], [], p) == 0)      # before t_start
+    assert np.all(b.outputs_at(t1[-1] + 0.01, [], [], p) == 0)  # after the last step
+    # the torque is continuous across a step change (every step ends at zero phase)
+    for edge in t1[:-1]:
+        assert abs(b.outputs_at(edge - 1e-9, [], [], p)[1]) < 1e-6
+        assert abs(b.outputs_at(edge + 1e-9, [], [], p)[1]) < 1e-6
+    # multisine: same power as one sine of the same amplitude
+    p[0] = 2
+    t = np.arange(0.5, 0.5 + 2 * np.pi * 50, 0.01)  # many periods of the lowest tone
+    y = np.array([b.outputs_at(ti, [], [], p)[1] for ti in t[::7]])
+    assert np.sqrt(np.mean(y ** 2)) == pytest.approx(0.3 / np.sqrt(2), rel=0.03)
