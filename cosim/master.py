@@ -26,7 +26,7 @@ One :class:`Master` runs one bound :class:`~cosim.system.System`:
 5. record the chosen variables every ``record_every`` steps.
 
 Speed: the step loop is Python source generated once per system (see
-:func:`_generate_loop`): straight-line calls of the FMUs' ``fmi2SetReal``,
+:class:`_LoopBuilder`): straight-line calls of the FMUs' ``fmi2SetReal``,
 ``fmi2DoStep``, ``fmi2GetReal`` through ctypes prototypes that take plain integer
 addresses, one batched set and one batched get per component and step, values in
 preallocated numpy buffers, no per-step allocation besides the float ``t``.
@@ -39,11 +39,10 @@ from __future__ import annotations
 
 import collections
 import ctypes
-import os
 import shutil
 import tempfile
 import time
-from ctypes import CFUNCTYPE, byref, c_char_p, c_double, c_int, c_size_t, c_void_p
+from ctypes import CFUNCTYPE, byref, c_double, c_int, c_size_t, c_void_p
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -356,97 +355,151 @@ class Master:
     # -- the step loop ---------------------------------------------------------------
 
     def _generate_loop(self):
-        """Compile the step loop for this system; returns ``loop(n0, n1)``.
+        """Compile the step loop for this system (see :class:`_LoopBuilder`) and
+        publish the start-time outputs into the value buffers; returns ``loop(n0, n1)``."""
+        b = _LoopBuilder(self)
+        self.loop_source = b.source()
+        ns = dict(b.ns)
+        exec(compile(self.loop_source, f"<cosim loop {self.system.scenario.name}>", "exec"), ns)
+        self._G = b.G
+        b.publish_initial_outputs()
+        return ns["loop"]
 
-        Generated once per run: every constant (instance handle, VR array
-        address, value address, step) is a local of the generated function, so
-        the hot path is a straight sequence of ctypes calls and status checks.
-        """
-        sys_ = self.system
-        gs = sys_.experiment.algorithm == "gauss-seidel"
-        ns = {"take": np.take, "_fail": self._fail_hook, "T0": sys_.experiment.start,
-              "H": self.h, "E": sys_.record_every}
-        keep = []  # arrays whose addresses the loop uses
+    @staticmethod
+    def _fail_hook(comp, call, t, status, n):
+        raise _StepFailure(comp, call, t, status, n)
 
-        def const(prefix, value):
-            key = f"{prefix}{len(ns)}"
-            ns[key] = value
-            return key
 
-        def wrap(f, name):
-            return self.wrap_call(f, name) if self.wrap_call else f
+class _LoopBuilder:
+    """Writes the Python source of one system's step loop.
 
-        # shared value buffers: per type, every connected output once (live),
-        # then the snapshot slots of delayed connections (Gauss-Seidel only)
-        delayed = {}
-        slot = {}
-        nlive = {t_: 0 for t_ in _TSPEC}
-        out_block = {}  # (comp, type) -> (vr array, first slot, count)
-        for name in self._names:
+    Every constant (instance handle, VR array address, value address, step) is a
+    global of the generated function, named in :attr:`ns`, so the hot path is a
+    straight sequence of ctypes calls and status checks. Value buffers ``G[type]``
+    hold every connected output once, a contiguous block per component (its
+    batched get writes there), then, in Gauss-Seidel, the snapshot slots of
+    delayed connections.
+    """
+
+    def __init__(self, master: Master):
+        self.m, self.sys = master, master.system
+        self.gs = self.sys.experiment.algorithm == "gauss-seidel"
+        self.ns = {"take": np.take, "_fail": master._fail_hook,
+                   "T0": self.sys.experiment.start, "H": master.h,
+                   "E": self.sys.record_every, "_keep": []}
+        self._layout()
+
+    def const(self, prefix: str, value) -> str:
+        key = f"{prefix}{len(self.ns)}"
+        self.ns[key] = value
+        return key
+
+    def keep(self, array: np.ndarray) -> int:
+        """Keep ``array`` alive as long as the loop and return its address."""
+        self.ns["_keep"].append(array)
+        return _addr(array)
+
+    def raw(self, fmu, fname: str, proto) -> str:
+        f = _raw(fmu, fname, proto)
+        return self.const("F", self.m.wrap_call(f, fname) if self.m.wrap_call else f)
+
+    def _layout(self):
+        conns, names = self.sys.connections, self.m._names
+        self.slot, self.out_block, self.delayed = {}, {}, {}
+        self.nlive = {t_: 0 for t_ in _TSPEC}
+        for name in names:
             for t_ in _TSPEC:
-                vs = sorted({c.src_var.valueReference: c.src_var for c in sys_.connections
+                vs = sorted({c.src_var.valueReference: c.src_var for c in conns
                              if c.src == name and c.type == t_}.items())
                 if vs:
-                    out_block[(name, t_)] = (np.array([vr for vr, _ in vs], np.uint32),
-                                             nlive[t_], len(vs))
+                    self.out_block[(name, t_)] = (np.array([vr for vr, _ in vs], np.uint32),
+                                                  self.nlive[t_], len(vs))
                     for i, (_, v) in enumerate(vs):
-                        slot[(name, v.name)] = nlive[t_] + i
-                    nlive[t_] += len(vs)
-        dsrc = {t_: [] for t_ in _TSPEC}
-        for c in sys_.connections:
-            if c.delay and gs and (c.src, c.src_var.name) not in delayed:
-                delayed[(c.src, c.src_var.name)] = nlive[c.type] + len(dsrc[c.type])
-                dsrc[c.type].append(slot[(c.src, c.src_var.name)])
-        G = {t_: np.zeros(max(1, nlive[t_] + len(dsrc[t_])), _TSPEC[t_][0]) for t_ in _TSPEC}
-        self._G = G
-        lines = ["def loop(n0, n1):", "    for n in range(n0, n1):",
-                 "        t = T0 + n * H"]
-        for t_ in _TSPEC:  # snapshot for delayed connections, before anyone steps
-            if dsrc[t_]:
-                live = const("GL", G[t_][:nlive[t_]])
-                dview = const("GD", G[t_][nlive[t_]:])
-                idx = const("DI", np.array(dsrc[t_], np.intp))
-                lines.append(f"        take({live}, {idx}, None, {dview}, 'wrap')")
+                        self.slot[(name, v.name)] = self.nlive[t_] + i
+                    self.nlive[t_] += len(vs)
+        self.dsrc = {t_: [] for t_ in _TSPEC}
+        for c in conns:  # Jacobi reads start-of-step values anyway: no snapshot needed
+            key = (c.src, c.src_var.name)
+            if c.delay and self.gs and key not in self.delayed:
+                self.delayed[key] = self.nlive[c.type] + len(self.dsrc[c.type])
+                self.dsrc[c.type].append(self.slot[key])
+        self.G = {t_: np.zeros(max(1, self.nlive[t_] + len(self.dsrc[t_])), _TSPEC[t_][0])
+                  for t_ in _TSPEC}
 
-        blocks = {}
-        for k, name in enumerate(self._names):
-            comp, fmu = sys_.components[name], self._fmus[name]
-            inst = const("C", fmu.component)
-            pre, step, post = [], [], []
-            for t_ in _TSPEC:
-                ins = [c for c in sys_.connections if c.dst == name and c.type == t_]
-                if not ins:
-                    continue
-                src_slots = [delayed[(c.src, c.src_var.name)] if (c.delay and gs)
-                             else slot[(c.src, c.src_var.name)] for c in ins]
-                pairs = sorted(zip(src_slots, [c.dst_var.valueReference for c in ins]))
-                slots = [s for s, _ in pairs]
-                vr = np.array([v for _, v in pairs], np.uint32)
-                keep.append(vr)
-                setter = const("S", wrap(_raw(fmu, _TSPEC[t_][2], _GETSET), _TSPEC[t_][2]))
-                if slots == list(range(slots[0], slots[0] + len(slots))):
-                    addr = _addr(G[t_]) + slots[0] * G[t_].itemsize  # set straight from G
-                else:
-                    buf = np.zeros(len(slots), _TSPEC[t_][0])
-                    keep.append(buf)
-                    pre.append(f"take({const('G', G[t_])}, {const('I', np.array(slots, np.intp))},"
-                               f" None, {const('B', buf)}, 'wrap')")
-                    addr = _addr(buf)
-                pre.append(f"s = {setter}({inst}, {_addr(vr)}, {len(slots)}, {addr})")
-                pre.append(f"if s > {_OK_STATUS}: _fail({k}, '{_TSPEC[t_][2]}', t, s, n)")
-            dostep = const("D", wrap(_raw(fmu, "fmi2DoStep", _DOSTEP), "fmi2DoStep"))
-            hk = const("HK", comp.rate * self.h)
-            step.append(f"s = {dostep}({inst}, t, {hk}, 1)")
-            step.append(f"if s > {_OK_STATUS}: _fail({k}, 'fmi2DoStep', t, s, n)")
-            for t_ in _TSPEC:
-                if (name, t_) in out_block:
-                    vr, first, cnt = out_block[(name, t_)]
-                    keep.append(vr)
-                    getter = const("R", wrap(_raw(fmu, _TSPEC[t_][1], _GETSET), _TSPEC[t_][1]))
-                    post.append(f"s = {getter}({inst}, {_addr(vr)}, {cnt}, "
-                                f"{_addr(G[t_]) + first * G[t_].itemsize})")
-                    post.append(f"if s > {_OK_STATUS}: _fail({k}, '{_TSPEC[t_][1]}', t + {hk}, s, n)")
-            blocks[name] = (comp.rate, pre + step, post)
+    def _g_addr(self, t_: str, slot: int) -> int:
+        return _addr(self.G[t_]) + slot * self.G[t_].itemsize
+
+    def _component(self, k: int, name: str):
+        """(rate, lines before and including doStep, lines after it) of one component."""
+        comp, fmu = self.sys.components[name], self.m._fmus[name]
+        inst = self.const("C", fmu.component)
+        pre, post = [], []
+        for t_ in _TSPEC:
+            ins = [c for c in self.sys.connections if c.dst == name and c.type == t_]
+            if not ins:
+                continue
+            src = [self.delayed[(c.src, c.src_var.name)] if (c.delay and self.gs)
+                   else self.slot[(c.src, c.src_var.name)] for c in ins]
+            # the set's VR order is free: follow the sources so they are often contiguous
+            pairs = sorted(zip(src, [c.dst_var.valueReference for c in ins]))
+            slots = [s for s, _ in pairs]
+            vr = self.keep(np.array([v for _, v in pairs], np.uint32))
+            if slots == list(range(slots[0], slots[0] + len(slots))):
+                addr = self._g_addr(t_, slots[0])  # set straight from the buffer
+            else:
+                buf = np.zeros(len(slots), _TSPEC[t_][0])
+                addr = self.keep(buf)
+                pre.append(f"take({self.const('G', self.G[t_])}, "
+                           f"{self.const('I', np.array(slots, np.intp))}, None, "
+                           f"{self.const('B', buf)}, 'wrap')")
+            setter = self.raw(fmu, _TSPEC[t_][2], _GETSET)
+            pre.append(f"s = {setter}({inst}, {vr}, {len(slots)}, {addr})")
+            pre.append(f"if s > {_OK_STATUS}: _fail({k}, '{_TSPEC[t_][2]}', t, s, n)")
+        hk = self.const("HK", comp.rate * self.m.h)
+        pre.append(f"s = {self.raw(fmu, 'fmi2DoStep', _DOSTEP)}({inst}, t, {hk}, 1)")
+        pre.append(f"if s > {_OK_STATUS}: _fail({k}, 'fmi2DoStep', t, s, n)")
+        for t_ in _TSPEC:
+            if (name, t_) in self.out_block:
+                vr, first, cnt = self.out_block[(name, t_)]
+                getter = self.raw(fmu, _TSPEC[t_][1], _GETSET)
+                post.append(f"s = {getter}({inst}, {self.keep(vr)}, {cnt}, "
+                            f"{self._g_addr(t_, first)})")
+                post.append(f"if s > {_OK_STATUS}: _fail({k}, '{_TSPEC[t_][1]}', "
+                            f"t + {hk}, s, n)")
+        return comp.rate, pre, post
+
+    def _recording(self) -> list[str]:
+        """Batched gets straight into the record table's row, per run of columns."""
+        out = []
+        for t_, (arr, cols) in self.m._rec.items():
+            out.append(f"ra{t_} = {self.const('RB', _addr(arr))} + ((n + 1) // E) * "
+                       f"{arr.strides[0]}")
+            for k, name in enumerate(self.m._names):
+                js = [j for j, (c, _) in enumerate(cols) if c == name]
+                runs, start = [], js[0] if js else None
+                for a, b in zip(js, js[1:] + [None]):
+                    if b != a + 1:
+                        runs.append((start, a + 1))
+                        start = b
+                fmu = self.m._fmus[name]
+                for j0, j1 in runs:
+                    vr = self.keep(np.array([cols[j][1].valueReference
+                                             for j in range(j0, j1)], np.uint32))
+                    out.append(f"s = {self.raw(fmu, _TSPEC[t_][1], _GETSET)}("
+                               f"{self.const('C', fmu.component)}, {vr}, {j1 - j0}, "
+                               f"ra{t_} + {j0 * arr.itemsize})")
+                    out.append(f"if s > {_OK_STATUS}: _fail({k}, '{_TSPEC[t_][1]}', "
+                               f"t + H, s, n)")
+        return out
+
+    def source(self) -> str:
+        lines = ["def loop(n0, n1):", "    for n in range(n0, n1):", "        t = T0 + n * H"]
+        for t_ in _TSPEC:  # delayed connections: snapshot before anyone steps
+            if self.dsrc[t_]:
+                live = self.const("GL", self.G[t_][:self.nlive[t_]])
+                dview = self.const("GD", self.G[t_][self.nlive[t_]:])
+                idx = self.const("DI", np.array(self.dsrc[t_], np.intp))
+                lines.append(f"        take({live}, {idx}, None, {dview}, 'wrap')")
 
         def emit(body, rate):
             if rate == 1:
@@ -455,67 +508,30 @@ class Master:
                 lines.append(f"        if n % {rate} == 0:")
                 lines.extend("            " + b for b in body)
 
-        if gs:
-            for name in self._names:
-                rate, a, b = blocks[name]
-                emit(a + b, rate)
+        blocks = [self._component(k, name) for k, name in enumerate(self.m._names)]
+        if self.gs:  # each steps on the newest values, in dependency order
+            for rate, pre, post in blocks:
+                emit(pre + post, rate)
         else:  # Jacobi: everyone steps on the values of the start of the step
-            for name in self._names:
-                rate, a, _ = blocks[name]
-                emit(a, rate)
-            for name in self._names:
-                rate, _, b = blocks[name]
-                emit(b, rate)
-
-        # recording: batched gets straight into the row of the record table
-        rec_lines = []
-        for t_, (arr, cols) in self._rec.items():
-            base = const("RB", _addr(arr))
-            stride = arr.strides[0]
-            for k, name in enumerate(self._names):
-                js = [j for j, (c, _) in enumerate(cols) if c == name]
-                if not js:
-                    continue
-                # columns of one component are contiguous only if listed so: gather
-                # per contiguous run so each run is one batched get
-                runs, start = [], js[0]
-                for a, b in zip(js, js[1:] + [None]):
-                    if b != a + 1:
-                        runs.append((start, a + 1))
-                        start = b
-                fmu = self._fmus[name]
-                getter = const("RG", wrap(_raw(fmu, _TSPEC[t_][1], _GETSET), _TSPEC[t_][1]))
-                for j0, j1 in runs:
-                    vr = np.array([cols[j][1].valueReference for j in range(j0, j1)], np.uint32)
-                    keep.append(vr)
-                    rec_lines.append(f"s = {getter}({const('C', fmu.component)}, {_addr(vr)}, "
-                                     f"{j1 - j0}, ra{t_} + {j0 * arr.itemsize})")
-                    rec_lines.append(f"if s > {_OK_STATUS}: _fail({k}, '{_TSPEC[t_][1]}', "
-                                     f"t + H, s, n)")
-            rec_lines.insert(0, f"ra{t_} = {base} + ((n + 1) // E) * {stride}")
-        if rec_lines:
+            for rate, pre, _ in blocks:
+                emit(pre, rate)
+            for rate, _, post in blocks:
+                emit(post, rate)
+        rec = self._recording()
+        if rec:
             lines.append("        if n % E == E - 1:")
-            lines.extend("            " + r for r in rec_lines)
-        ns["_keep"] = keep
-        self.loop_source = "\n".join(lines)
-        exec(compile(self.loop_source, f"<cosim loop {sys_.scenario.name}>", "exec"), ns)
+            lines.extend("            " + r for r in rec)
+        return "\n".join(lines)
 
-        # publish the initial outputs into G before the first step
-        for name in self._names:
-            for t_ in _TSPEC:
-                if (name, t_) in out_block:
-                    vr, first, cnt = out_block[(name, t_)]
-                    f = _raw(self._fmus[name], _TSPEC[t_][1], _GETSET)
-                    s = f(self._fmus[name].component, _addr(vr), cnt,
-                          _addr(G[t_]) + first * G[t_].itemsize)
-                    if s > _OK_STATUS:
-                        self._fail_hook(self._names.index(name), _TSPEC[t_][1],
-                                        sys_.experiment.start, s, 0)
-        for t_ in _TSPEC:  # delayed slots start as the start-time outputs
-            if dsrc[t_]:
-                G[t_][nlive[t_]:] = G[t_][dsrc[t_]]
-        return ns["loop"]
-
-    @staticmethod
-    def _fail_hook(comp, call, t, status, n):
-        raise _StepFailure(comp, call, t, status, n)
+    def publish_initial_outputs(self):
+        """Outputs at the start time into the buffers (and the delayed slots)."""
+        for (name, t_), (vr, first, cnt) in self.out_block.items():
+            fmu = self.m._fmus[name]
+            s = _raw(fmu, _TSPEC[t_][1], _GETSET)(fmu.component, _addr(vr), cnt,
+                                                  self._g_addr(t_, first))
+            if s > _OK_STATUS:
+                self.m._fail_hook(self.m._names.index(name), _TSPEC[t_][1],
+                                  self.sys.experiment.start, s, 0)
+        for t_ in _TSPEC:
+            if self.dsrc[t_]:
+                self.G[t_][self.nlive[t_]:] = self.G[t_][self.dsrc[t_]]
