@@ -193,7 +193,14 @@ def frf_scenario(axis: str, omega_start: float, omega_stop: float, n_steps: int,
     if not coulomb:
         gimbal.update(fc_az=0.0, fc_cl=0.0, fc_el=0.0)
     from models import kinematics as kin
-    az, el = kin.direction_az_el(kin.boresight_ned(np.asarray(op.q, float), op.attitude))
+
+    from .linearize import linearize
+    # reference offset by the PD's static error against the trim torque (gravity on
+    # the imbalance), so that the loop settles at op.q itself and no start transient
+    # of that size rides on a small excitation
+    tau0 = linearize(op).tau0
+    q_ref = np.asarray(op.q, float) + tau0 / (np.asarray(Kv3, float) * np.asarray(lam3, float))
+    az, el = kin.direction_az_el(kin.boresight_ned(q_ref, op.attitude))
     ctrl = {"ref_az": float(az), "ref_el": float(el), "adapt": 0, "rf_enable": 0, "Kz": 0.0,
             **{f"kv_{j}": float(Kv3[i]) for i, j in enumerate(JOINTS)},
             **{f"lambda_{j}": float(lam3[i]) for i, j in enumerate(JOINTS)}}

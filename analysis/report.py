@@ -274,9 +274,10 @@ def build_report(scenario=None, results_dir=None, measure: bool = True,
           "sliding view is only good for large motions or for fc = 0).</li>"
           "<li><b>sticking</b>: the slope is kept as a damping, the plant of a "
           "micro-motion well below v_coulomb.</li></ul>"
-        + _p("The measured FRF below is taken with fc = 0 in the measurement scenario, "
-             "so that it checks the sliding view exactly; Coulomb friction is not "
-             "measured."))
+        + _p("The measured FRF below (and in analysis.json) is taken with fc = 0 in the "
+             "measurement scenario, so that it checks the sliding view; a second "
+             "measurement with Coulomb friction on checks the sticking view at a "
+             "micro-motion amplitude and shows where neither view applies."))
 
     # margins table
     hdr = ("view", "axis", "J_eff", "b_eff", "PM [deg]", "GM [dB]", "w_c [rad/s]",
@@ -344,7 +345,8 @@ def build_report(scenario=None, results_dir=None, measure: bool = True,
             + _table(("axis", "band [rad/s]", "points", "max |mag err| [dB]",
                       "max |phase err| [deg]", "mag err, no ZOH [dB]",
                       "phase err, no ZOH [deg]", "peak joint speed [rad/s]"), rows)
-            + "".join(parts))
+            + "".join(parts)
+            + _coulomb_measurement(ctx, loops, fmus))
     else:
         sec["measured-frf"] = _p("Not measured in this run (--no-measure).")
 
@@ -414,6 +416,37 @@ def build_report(scenario=None, results_dir=None, measure: bool = True,
         "paper_disturbance_error_deg": {str(w): v for w, v in paper.items()},
     }
     return Report(sec, summary, f"sotm-cosim frequency-response report: {ctx.name}")
+
+
+def _coulomb_measurement(ctx, loops, fmus, amplitudes=(0.002, 0.5, 5.0)) -> str:
+    """The elevation loop measured with Coulomb friction on, against both linear views."""
+    import numpy as np
+
+    from analysis.frf import measure_loop_frf
+    el = {v: l.axes[2] for v, l in loops.items()}
+    wc = el["sliding"].margins.crossover_rad_s
+    rows = []
+    for amp in amplitudes:
+        # settle 8 s: the sticking view's slowest closed-loop pole is at ~0.46 rad/s
+        m = measure_loop_frf("el", (0.1 * wc, 3 * wc, 5), amplitude=amp, op=ctx.op,
+                             step=ctx.step, Kv=ctx.Kv, lam=ctx.lam, coulomb=True,
+                             settle=8.0, fmus=fmus)
+        errs = [m.compare(el[v].L).max_errors() for v in ("sliding", "sticking")]
+        rows.append((amp, m.peak_speed, *errs[0], *errs[1]))
+    g = {v.name: v.start for v in __import__("models.parameters",
+                                             fromlist=["GIMBAL"]).GIMBAL}
+    g.update(ctx.op.parameters)
+    return (_p("Coulomb friction on (fc as in the parameter table), elevation axis, same "
+               f"band, settling 8 s; v_coulomb = {g['v_coulomb']:g} rad/s. Max errors "
+               "against the sliding and the sticking view. The sticking view holds when the "
+               "joint speed stays far below v_coulomb (the tanh is linear there); at "
+               "speeds of a few v_coulomb neither view holds (Coulomb acts as a "
+               "describing-function damping 4 fc / (pi V)); far above, the sliding view "
+               "holds near and above crossover only, since at low frequency the speed "
+               "amplitude, and with it the describing function, changes.")
+            + _table(("amplitude [N.m]", "peak joint speed [rad/s]", "sliding: mag [dB]",
+                      "sliding: phase [deg]", "sticking: mag [dB]", "sticking: phase [deg]"),
+                     rows))
 
 
 def _controller_section(ctx, la) -> str:

@@ -77,3 +77,19 @@ def test_excitation_block_follows_its_schedule():
     t = np.arange(0.5, 0.5 + 2 * np.pi * 50, 0.01)  # many periods of the lowest tone
     y = np.array([b.outputs_at(ti, [], [], p)[1] for ti in t[::7]])
     assert np.sqrt(np.mean(y ** 2)) == pytest.approx(0.3 / np.sqrt(2), rel=0.03)
+
+
+def test_sticking_view_matches_micro_motion_with_coulomb_on(fmu_paths):
+    # 2 mN.m keeps the joint speed ~1e-5 rad/s << v_coulomb = 2e-3 rad/s: the tanh is
+    # linear there and its slope fc / v_coulomb acts as a damping of 150 N.m.s/rad
+    stick = analyze_loops(friction="sticking").axes[2]
+    slide = analyze_loops(friction="sliding").axes[2]
+    wc = slide.margins.crossover_rad_s
+    m = measure_loop_frf("el", omega=(0.1 * wc, 3 * wc, 3), amplitude=0.002, cycles=2,
+                         settle=8.0, coulomb=True, fmus=fmu_paths)
+    assert m.peak_speed < 0.05 * 2e-3
+    mag, phase = m.compare(stick.L).max_errors()
+    assert mag < 0.5 and phase < 3.0
+    # and the sliding view is far off there: the two views are really different
+    mag_s, _ = m.compare(slide.L).max_errors()
+    assert mag_s > 5.0
