@@ -186,21 +186,20 @@ def main(names: list[str]) -> None:
     with tempfile.TemporaryDirectory(prefix="fmu-bench-") as tmp:
         tmp = Path(tmp)
         print(f"communication step {H * 1e3:g} ms; times per call in microseconds")
-        print(f"{'FMU':<12}{'step':>9}{'C doStep':>10}{'ratio':>7}{'ctypes':>9}{'ratio':>7}"
-              f"{'FMU2Slave':>11}{'ratio':>7}   {'step+out':>9}{'doStep+get':>11}{'ratio':>7}")
+        print(f"{'FMU':<13}{'step':>8}{'C doStep':>10}{'ratio':>8}{'ctypes':>9}{'ratio':>8}"
+              f"{'FMU2Slave':>11}{'ratio':>8}   {'step+out':>9}{'doStep+get':>11}{'ratio':>8}")
         for name in names:
             block = BLOCKS[name]()
             fmu = build_fmu(block, tmp)
             c = _harness(block, fmu, tmp / name)
             py = _python_paths(fmu)
             us = {k: v * 1e6 for k, v in {**c, **py}.items()}
-            print(f"{name:<12}{us['step']:9.3f}{us['doStep']:10.3f}"
-                  f"{us['doStep'] / us['step']:7.2f}{us['ctypes']:9.3f}"
-                  f"{us['ctypes'] / us['step']:7.2f}{us['FMU2Slave']:11.3f}"
-                  f"{us['FMU2Slave'] / us['step']:7.2f}   {us['step+output']:9.3f}"
+            print(f"{name:<13}{us['step']:8.3f}{us['doStep']:10.3f}"
+                  f"{us['doStep'] / us['step']:8.2f}{us['ctypes']:9.3f}"
+                  f"{us['ctypes'] / us['step']:8.1f}{us['FMU2Slave']:11.3f}"
+                  f"{us['FMU2Slave'] / us['step']:8.1f}   {us['step+output']:9.3f}"
                   f"{us['doStep+getReal']:11.3f}"
-                  f"{us['doStep+getReal'] / us['step+output']:7.2f}")
-
+                  f"{us['doStep+getReal'] / us['step+output']:8.2f}")
 
 if __name__ == "__main__":
     main(sys.argv[1:])
