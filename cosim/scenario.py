@@ -49,7 +49,7 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import ScenarioError
+from .errors import ScenarioError, did_you_mean
 from .units import to_seconds
 
 __all__ = ["ComponentSpec", "ConnectionSpec", "Experiment", "Case", "Scenario",
@@ -120,11 +120,16 @@ class Experiment:
 
 @dataclass
 class Case:
-    """A named run: parameter / start-value overrides keyed ``"comp.var"``."""
+    """A named run: parameter / start-value overrides keyed ``"comp.var"``.
+
+    ``components`` swaps the FMU of a component for this case (``{"controller":
+    "PdStepTrack"}``), so one file can compare models under the same wiring.
+    """
 
     name: str
     parameters: dict = field(default_factory=dict)
     description: str = ""
+    components: dict = field(default_factory=dict)
 
 
 @dataclass
@@ -298,11 +303,19 @@ def parse_scenario(doc: dict, base_dir: Path | str = ".", source: Path | None = 
     for i, c in enumerate(doc.get("cases", [])):
         if not isinstance(c, dict) or "name" not in c:
             raise ScenarioError(f"cases[{i}]: needs name = \"...\"")
-        _check_keys(c, {"name", "parameters", "description"}, f"cases[{i}]: ")
+        _check_keys(c, {"name", "parameters", "description", "components"}, f"cases[{i}]: ")
         params = dict(_table(c, "parameters", f"cases[{i}]: "))
         for ref in params:
             split_ref(ref, f"cases[{i}] ({c['name']}): ")
-        cases.append(Case(str(c["name"]), params, str(c.get("description", ""))))
+        swaps = dict(_table(c, "components", f"cases[{i}]: "))
+        for comp, fmu in swaps.items():
+            if comp not in comps:
+                raise ScenarioError(f"cases[{i}] ({c['name']}): "
+                                    + did_you_mean(comp, comps, "component"))
+            if not isinstance(fmu, str):
+                raise ScenarioError(f"cases[{i}] ({c['name']}): components.{comp} must be "
+                                    f"an FMU name or path (a string)")
+        cases.append(Case(str(c["name"]), params, str(c.get("description", "")), swaps))
     names = [c.name for c in cases]
     if len(set(names)) != len(names):
         raise ScenarioError(f"{name}: case names must be unique, got {names}")

@@ -322,7 +322,8 @@ def bind(scenario: Scenario, case: str | None = None, fmu_paths: dict | None = N
     the_case = scenario.case(case)
     comps = {}
     for name, spec in scenario.components.items():
-        path = (fmu_paths or {}).get(name) or resolve_fmu(spec.fmu, scenario.base_dir)
+        fmu = the_case.components.get(name, spec.fmu)
+        path = (fmu_paths or {}).get(name) or resolve_fmu(fmu, scenario.base_dir)
         comps[name] = Component(name, Path(path), read_description(Path(path)), spec.rate)
     conns = _expand(scenario, comps)
     connected_inputs = {(c.dst, c.dst_var.name): c for c in conns}

@@ -190,7 +190,7 @@ NN_CONTROLLER = CONTROLLER_COMMON + (
              "variant: v_rf = -K_rf |Z| |RF| d).", 1200.0, 0.0, 1e6),
     Variable("K_rf_scaled", "N.m/V", "Default variant: v_rf = -K_rf_scaled |Z| "
              "sqrt(rf_max eRF) d, scaled to the loop stiffness (Kv + Kz(|Z| + Zm)) lambda.",
-             25.0, 0.0, 1e6),
+             20.0, 0.0, 1e6),
     _angle("scan_radius", "Conical-scan radius far from the peak.", 0.05, 0.0, 1.0),
     _angle("scan_radius_min", "Conical-scan radius on the peak.", 0.01, 0.0, 1.0),
     Variable("scan_frequency", "rad/s", "Conical-scan angular frequency.", 25.0, 0.1, 500.0),
@@ -198,7 +198,7 @@ NN_CONTROLLER = CONTROLLER_COMMON + (
     Variable("direction_time", "s", "Literal variant: step-track time after which the "
              "axis directions are latched.", 0.5, 0.0, 100.0),
     Variable("handover_rate", "1/s", "Rate at which the reference is handed over to the "
-             "direction the antenna really points at (default variant).", 4.0, 0.0, 100.0),
+             "direction the antenna really points at (default variant).", 15.0, 0.0, 100.0),
     Variable("rf_threshold", "V", "Beacon level below which the beacon is ignored "
              "(no lock).", 1.0, 0.0, 10.0),
 )

@@ -1,0 +1,64 @@
+"""Pointing metrics of a SOTM run, registered for ``summary.json`` (``metrics = ["pointing"]``).
+
+The paper's figure of merit is the FCC/ALLSAT pointing limit of 0.2 deg: a run has
+*acquired* at the time after which the true pointing error stays below it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cosim.metrics import register
+
+__all__ = ["POINTING_LIMIT_DEG", "FINAL_WINDOW_S", "acquisition_time", "pointing"]
+
+POINTING_LIMIT_DEG = 0.2
+FINAL_WINDOW_S = 2.0
+
+
+def acquisition_time(t, error_deg, limit_deg=POINTING_LIMIT_DEG):
+    """Time after which ``error_deg`` stays below ``limit_deg`` (None if it never does).
+
+    Parameters
+    ----------
+    t, error_deg : array_like
+        Sample times [s] and pointing error [deg].
+    """
+    t, err = np.asarray(t, float), np.asarray(error_deg, float)
+    if len(t) == 0 or err[-1] >= limit_deg:
+        return None
+    above = np.nonzero(err >= limit_deg)[0]
+    return float(t[0]) if len(above) == 0 else float(t[above[-1] + 1])
+
+
+@register("pointing")
+def pointing(data, info) -> dict:
+    """The paper scenario's numbers: acquisition time, final and worst error, torque.
+
+    Needs ``beacon.pointing_error`` and ``controller.tau_*``; reads the start from
+    ``gimbal.az_eq/el_eq`` at the first sample (the vehicle is level at t = 0) and the
+    disturbance from ``base.roll/pitch/yaw`` when recorded.
+    """
+    if len(data) == 0:
+        return {}
+    t = data["time"].to_numpy()
+    err = np.degrees(data["beacon.pointing_error"].to_numpy())
+    t_acq = acquisition_time(t, err)
+    final = err[t >= t[-1] - FINAL_WINDOW_S]
+    taus = [c for c in ("controller.tau_az", "controller.tau_cl", "controller.tau_el")
+            if c in data]
+    base = [c for c in ("base.roll", "base.pitch", "base.yaw") if c in data]
+    out = {
+        "controller": info.get("fmus", {}).get("controller", {}).get("model"),
+        "disturbance": bool(base) and bool(np.abs(data[base].to_numpy()).max() > 0),
+        "initial_error_deg": float(err[0]),
+        "t_acquire_s": t_acq,
+        "final_error_deg": float(final.mean()),
+        "max_error_after_acquire_deg": (float(err[t >= t_acq].max())
+                                        if t_acq is not None else None),
+        "peak_torque_Nm": float(np.abs(data[taus].to_numpy()).max()) if taus else None,
+    }
+    if "gimbal.az_eq" in data:
+        out["start_az_deg"] = float(np.degrees(data["gimbal.az_eq"].iloc[0]))
+        out["start_el_deg"] = float(np.degrees(data["gimbal.el_eq"].iloc[0]))
+    return out

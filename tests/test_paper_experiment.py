@@ -1,0 +1,103 @@
+"""Acceptance: the paper's experiment (the built-in scenario) through the FMUs and master.
+
+For the default NnController, in every one of the 8 runs (4 starts x still/moving base):
+below 0.2 deg within 4 s and staying there, mean error over the last 2 s <= 0.05 deg,
+torques within the actuator limit, NN weights bounded. The baseline and the literal
+variant are run and their numbers reported (the literal one, as printed in the paper,
+does not acquire: that is asserted, so a change in that finding shows up here).
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+import cosim
+from models.parameters import NN_CONTROLLER, by_name
+
+TAU_MAX = by_name(NN_CONTROLLER)["tau_max"].start
+QUADRANT = {"q1": (1, 1), "q2": (-1, 1), "q3": (-1, -1), "q4": (1, -1)}
+
+
+@pytest.fixture(scope="module")
+def paper(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    results = cosim.run_scenario("paper", out=out)
+    return {r.name: r for r in results}, out
+
+
+@pytest.fixture(scope="module")
+def literal():
+    return {r.name: r for r in cosim.run_scenario("paper_literal")}
+
+
+def nn_runs(runs):
+    return {k: v for k, v in runs.items() if k.startswith("nn_")}
+
+
+def test_sixteen_runs_two_controllers_with_and_without_disturbance(paper):
+    runs, _ = paper
+    assert len(runs) == 16 and all(r.status == "ok" for r in runs.values())
+    combos = {(r.metrics["controller"], r.metrics["disturbance"]) for r in runs.values()}
+    assert combos == {(c, d) for c in ("NnController", "PdStepTrack") for d in (False, True)}
+
+
+def test_starts_are_in_each_quadrant_between_0_3_and_1_deg(paper):
+    runs, _ = paper
+    for name, r in runs.items():
+        m = r.metrics
+        assert 0.3 <= m["initial_error_deg"] <= 1.0, name
+        q = name.split("_")[1]
+        d_xel = (m["start_az_deg"] - 160.6) * math.cos(math.radians(40.7))
+        d_el = m["start_el_deg"] - 40.7
+        assert (np.sign(d_xel), np.sign(d_el)) == QUADRANT[q], name
+
+
+@pytest.mark.parametrize("case", [f"nn_q{i}_{b}" for i in range(1, 5)
+                                  for b in ("still", "moving")])
+def test_nn_controller_meets_the_paper_targets(paper, case):
+    m = paper[0][case].metrics
+    assert m["t_acquire_s"] is not None and m["t_acquire_s"] <= 4.0, m
+    assert m["final_error_deg"] <= 0.05, m
+    assert m["max_error_after_acquire_deg"] < 0.2
+    assert m["peak_torque_Nm"] <= TAU_MAX
+
+
+def test_nn_weights_stay_bounded(paper):
+    for name, r in nn_runs(paper[0]).items():
+        z = r.data["controller.z_norm"].to_numpy()
+        assert np.all(np.isfinite(z)) and z.max() < 5.0 * z[0], name
+
+
+def test_baseline_metrics_reported(paper):
+    for name, r in paper[0].items():
+        if name.startswith("pd_"):
+            m = r.metrics
+            assert m["controller"] == "PdStepTrack"
+            assert math.isfinite(m["final_error_deg"]) and m["peak_torque_Nm"] > 0
+            assert m["final_error_deg"] < m["initial_error_deg"]  # the hill climb climbs
+
+
+def test_literal_equations_do_not_acquire(literal):
+    """Eq (21) with RF and latched directions: a constant push that drives the antenna
+    off the beacon and into the torque limit (see README)."""
+    assert len(literal) == 8
+    for name, r in literal.items():
+        m = r.metrics
+        assert m["t_acquire_s"] is None, name
+        assert m["final_error_deg"] > 1.0, name
+        assert m["peak_torque_Nm"] == pytest.approx(TAU_MAX)
+
+
+def test_results_files_and_summary_written(paper):
+    import json
+    runs, out = paper
+    summary = json.loads((out / "summary.json").read_text())
+    assert {r["name"] for r in summary["runs"]} == set(runs)
+    for r in summary["runs"]:
+        assert (out / r["file"]).exists()
+    cols = set(runs["nn_q1_still"].data.columns)
+    need = {"time", "gimbal.los_n", "gimbal.los_e", "gimbal.los_d", "gimbal.az_eq",
+            "gimbal.el_eq", "beacon.rf", "beacon.pointing_error", "controller.tau_az",
+            "controller.tau_cl", "controller.tau_el"}
+    assert need <= cols
