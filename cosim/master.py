@@ -29,7 +29,8 @@ Speed: the step loop is Python source generated once per system (see
 :class:`_LoopBuilder`): straight-line calls of the FMUs' ``fmi2SetReal``,
 ``fmi2DoStep``, ``fmi2GetReal`` through ctypes prototypes that take plain integer
 addresses, one batched set and one batched get per component and step, values in
-preallocated numpy buffers, no per-step allocation besides the float ``t``.
+preallocated numpy buffers, no per-step allocation besides the loop counter and the
+float ``t``.
 Outputs are written straight into one shared value buffer; an input block whose
 sources are contiguous there is set from that address without copying, otherwise
 one ``numpy.take`` gathers it.
