@@ -25,7 +25,7 @@ by ``20 log10(w)``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 
 import casadi as ca
@@ -81,7 +81,9 @@ class Rejection:
     attitude_gain: dict
     compensate: bool
     plant: LinearPlant
-    _response: object = None
+    #: ``(kind, axis, w) -> gain`` and ``(Euler phasor, w) -> complex deviation``
+    _response: object = field(default=None, repr=False)
+    _error: object = field(default=None, repr=False)
 
     def rate_db(self, axis: str, omega) -> np.ndarray:
         """``20 log10(|error| / |rate|)`` [dB re 1 rad/(rad/s)] at ``omega``."""
@@ -176,11 +178,9 @@ def base_motion_rejection(op: OperatingPoint | None = None, friction: str = "sli
         att = np.eye(3)[_EULER.index(axis)]
         return np.linalg.norm(error(att, w))
 
-    rej = Rejection(omega=omega,
-                    rate_gain={a: np.array([response("rate", a, w) for w in omega])
-                               for a in _RATES},
-                    attitude_gain={a: np.array([response("attitude", a, w) for w in omega])
-                                   for a in _EULER},
-                    compensate=compensate, plant=plant, _response=response)
-    rej._error = error
-    return rej
+    return Rejection(omega=omega,
+                     rate_gain={a: np.array([response("rate", a, w) for w in omega])
+                                for a in _RATES},
+                     attitude_gain={a: np.array([response("attitude", a, w) for w in omega])
+                                    for a in _EULER},
+                     compensate=compensate, plant=plant, _response=response, _error=error)

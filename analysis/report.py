@@ -148,7 +148,8 @@ def _table(header, rows) -> str:
 
 
 def _fmt(v) -> str:
-    if isinstance(v, (float, np_floating())):
+    import numpy as np
+    if isinstance(v, (float, np.floating)):
         v = float(v)
         if math.isinf(v):
             return "inf"
@@ -156,11 +157,6 @@ def _fmt(v) -> str:
             return "n/a"
         return f"{v:.4g}"
     return str(v)
-
-
-def np_floating():
-    import numpy as np
-    return np.floating
 
 
 def _p(text) -> str:
@@ -433,9 +429,8 @@ def _coulomb_measurement(ctx, loops, fmus, amplitudes=(0.002, 0.5, 5.0)) -> str:
                              settle=8.0, fmus=fmus)
         errs = [m.compare(el[v].L).max_errors() for v in ("sliding", "sticking")]
         rows.append((amp, m.peak_speed, *errs[0], *errs[1]))
-    g = {v.name: v.start for v in __import__("models.parameters",
-                                             fromlist=["GIMBAL"]).GIMBAL}
-    g.update(ctx.op.parameters)
+    from models.parameters import GIMBAL
+    g = {**{v.name: v.start for v in GIMBAL}, **ctx.op.parameters}
     return (_p("Coulomb friction on (fc as in the parameter table), elevation axis, same "
                f"band, settling 8 s; v_coulomb = {g['v_coulomb']:g} rad/s. Max errors "
                "against the sliding and the sticking view. The sticking view holds when the "
