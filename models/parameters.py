@@ -158,17 +158,25 @@ def _per_axis(prefix, unit, description, start, lo, hi):
 
 def _controller_common(kv, lam):
     return (
-    _angle("ref_az", "Look azimuth the pointing computer believes in (NED).",
-           160.6, -360.0, 360.0),
-    _angle("ref_el", "Look elevation the pointing computer believes in.", 40.7, -10.0, 89.0),
-    *_per_axis("kv", "N.m.s/rad", "PD gain Kv", kv, 0.0, 1e4),
-    *_per_axis("lambda", "1/s", "Filtered-error gain lambda", lam, 0.0, 1e3),
-    Variable("tau_max", "N.m", "Actuator torque limit (the output saturates there).",
-             100.0, 0.1, 1e4),
-    Variable("rf_max", "V", "Beacon receiver level at the signal maximum (for eRF).",
-             10.0, 0.1, 10.0),
-    Variable("rf_enable", "1", "1: use the beacon (v_rf / step track); 0: position loop "
-             "only.", 1, 0, 1, type="Integer"),
+        _angle("ref_az", "Look azimuth the pointing computer believes in (NED).",
+               160.6, -360.0, 360.0),
+        _angle("ref_el", "Look elevation the pointing computer believes in.",
+               40.7, -10.0, 89.0),
+        *_per_axis("kv", "N.m.s/rad", "PD gain Kv", kv, 0.0, 1e4),
+        *_per_axis("lambda", "1/s", "Filtered-error gain lambda", lam, 0.0, 1e3),
+        Variable("tau_max", "N.m", "Actuator torque limit (the output saturates there).",
+                 100.0, 0.1, 1e4),
+        Variable("rf_max", "V", "Beacon receiver level at the signal maximum (for eRF).",
+                 10.0, 0.1, 10.0),
+        Variable("rf_enable", "1", "1: use the beacon (v_rf / step track); 0: position "
+                 "loop only.", 1, 0, 1, type="Integer"),
+        # Transmit muting from what the terminal knows: 0.25 V is 0.5 dB at 0.5 V/dB,
+        # which a 1.75 deg beam reaches 0.36 deg off the peak, inside the 0.5 deg at
+        # which 47 CFR 25.226 wants transmission to stop.
+        Variable("tx_drop", "V", "Beacon drop below rf_max above which tx_enable = 0.",
+                 0.25, 0.0, 10.0),
+        _angle("tx_tracking_error", "Joint tracking error above which tx_enable = 0.",
+               0.1, 0.0, 10.0),
     )
 
 

@@ -8,7 +8,8 @@ from .. import kinematics as kin
 from ..block import Variable
 
 __all__ = ["CONTROLLER_INPUTS", "torque_outputs", "split_inputs", "tracking_error",
-           "saturate", "wrap_angle", "actual_look", "TORQUE_OUTPUT_NAMES"]
+           "saturate", "wrap_angle", "actual_look", "transmit_enable", "TX_ENABLE",
+           "TORQUE_OUTPUT_NAMES"]
 
 _AXES = (("az", "azimuth"), ("cl", "canted-level"), ("el", "elevation"))
 
@@ -32,6 +33,18 @@ CONTROLLER_INPUTS = (
 )
 
 TORQUE_OUTPUT_NAMES = ("tau_az", "tau_cl", "tau_el", "qd_az", "qd_cl", "qd_el")
+
+
+TX_ENABLE = Variable("tx_enable", "1", "1: transmission allowed; 0: muted (beacon drop "
+                     "above tx_drop or tracking error above tx_tracking_error).", 1.0)
+
+
+def transmit_enable(rf, e, P):
+    """``tx_enable``: 1 while the beacon is within ``tx_drop`` of its maximum and the
+    joints track within ``tx_tracking_error``; never from the true pointing error."""
+    beacon_ok = rf >= P["rf_max"] - P["tx_drop"]
+    tracking_ok = ca.mmax(ca.fabs(e)) <= P["tx_tracking_error"]
+    return ca.logic_and(beacon_ok, tracking_ok)
 
 
 def torque_outputs():

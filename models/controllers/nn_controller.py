@@ -31,8 +31,8 @@ import numpy as np
 from ..block import Block, Variable
 from ..parameters import NN_CONTROLLER
 from . import neural as nn
-from .common import (CONTROLLER_INPUTS, actual_look, saturate, split_inputs,
-                     torque_outputs, tracking_error, wrap_angle)
+from .common import (CONTROLLER_INPUTS, TX_ENABLE, actual_look, saturate, split_inputs,
+                     torque_outputs, tracking_error, transmit_enable, wrap_angle)
 from .reference import joint_reference, look_to_joint_jacobian
 from .scan import demodulator_derivatives, scan_offset, unit_direction
 
@@ -125,8 +125,8 @@ def _laws(t, x, u, P):
     d_look_ref = (P["handover_rate"] * beacon_on * (1 - literal)
                   * ca.vertcat(wrap_angle(seen[0] - look[0]), seen[1] - look[1]))
     dx = ca.vertcat(d_weights, d_mean, d_grad, d_look_ref, ca.DM.zeros(2), 1)
-    outputs = ca.vertcat(tau, qd, ca.norm_2(r), z_norm, -v_rf[0], -v_rf[2],
-                         direction, look)
+    outputs = ca.vertcat(tau, qd, transmit_enable(s["rf"], e, P), ca.norm_2(r), z_norm,
+                         -v_rf[0], -v_rf[2], direction, look)
     return outputs, dx, grad
 
 
@@ -156,7 +156,7 @@ def nn_controller_block() -> Block:
                      "computed-torque loop with robustifying and RF robustifying signals "
                      "(eqs 8-22), with step track / conical scan for the RF direction."),
         parameters=NN_CONTROLLER, inputs=CONTROLLER_INPUTS,
-        outputs=torque_outputs() + _DIAGNOSTICS, states=states,
+        outputs=torque_outputs() + (TX_ENABLE,) + _DIAGNOSTICS, states=states,
         init=ca.Function("init", [t, u, p], [x0], ["t", "u", "p"], ["x0"]),
         step=ca.Function("step", [t, x, u, p, h], [x_next], ["t", "x", "u", "p", "h"],
                          ["x_next"]),

@@ -15,8 +15,8 @@ import casadi as ca
 
 from ..block import Block, Variable
 from ..parameters import PD_STEP_TRACK
-from .common import (CONTROLLER_INPUTS, saturate, split_inputs, torque_outputs,
-                     tracking_error)
+from .common import (CONTROLLER_INPUTS, TX_ENABLE, saturate, split_inputs, torque_outputs,
+                     tracking_error, transmit_enable)
 from .reference import joint_reference
 
 __all__ = ["pd_step_track_block", "MAX_STEP"]
@@ -57,7 +57,8 @@ def pd_step_track_block() -> Block:
     e, de = tracking_error(qd, dqd, s["q"], s["dq"])
     tau = saturate(kv * (de + lam * e) + s["tau_ext"], P["tau_max"])
     output = ca.Function("output", [t, x, u, p],
-                         [ca.vertcat(tau, qd, x[0:4], x[6])], ["t", "x", "u", "p"], ["y"])
+                         [ca.vertcat(tau, qd, transmit_enable(s["rf"], e, P), x[0:4], x[6])],
+                         ["t", "x", "u", "p"], ["y"])
 
     # -- the step-track state machine, advanced once per step -----------------------
     offset, step, direction = x[0:2], x[2:4], x[4:6]
@@ -94,7 +95,7 @@ def pd_step_track_block() -> Block:
         description=("Classical SOTM control: PD position loop on the IK reference plus a "
                      "step-track hill climb on the beacon level."),
         parameters=PD_STEP_TRACK, inputs=CONTROLLER_INPUTS,
-        outputs=torque_outputs() + _DIAGNOSTICS, states=states,
+        outputs=torque_outputs() + (TX_ENABLE,) + _DIAGNOSTICS, states=states,
         init=ca.Function("init", [t, u, p], [x0], ["t", "u", "p"], ["x0"]),
         step=step_fn, output=output, max_step=MAX_STEP,
     )
