@@ -101,3 +101,23 @@ def test_results_files_and_summary_written(paper):
             "gimbal.el_eq", "beacon.rf", "beacon.pointing_error", "controller.tau_az",
             "controller.tau_cl", "controller.tau_el"}
     assert need <= cols
+
+
+def test_transmission_muted_within_100_ms_of_exceeding_half_a_degree(paper, literal):
+    """47 CFR 25.226: above 0.5 deg, stop transmitting within 100 ms."""
+    checked = 0
+    for name, r in {**paper[0], **literal}.items():
+        t = r.data["time"].to_numpy()
+        err = np.degrees(r.data["beacon.pointing_error"].to_numpy())
+        tx = r.data["controller.tx_enable"].to_numpy()
+        start = None
+        for k in range(len(t)):
+            if err[k] > 0.5:
+                start = t[k] if start is None else start
+                if t[k] - start > 0.1:
+                    assert tx[k] == 0, (name, t[k])
+                    checked += 1
+            else:
+                start = None
+        assert tx[0] == 0, name  # every start is off the peak: muted
+    assert checked > 100  # the literal runs spend seconds above 0.5 deg

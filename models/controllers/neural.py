@@ -78,7 +78,7 @@ def weight_derivatives(W, V, x, r, rf_level, P):
     hidden = _sigmoid(ca.mtimes(V.T, x))
     sigma = ca.vertcat(hidden, 1)
     # sigma' = d sigma / d (V^T x): diagonal on the hidden units, zero row for the 1
-    dsig = ca.vertcat(ca.diag(hidden * (1 - hidden)), ca.SX.zeros(1, N_HIDDEN))
+    dsig = ca.vertcat(ca.diag(hidden * (1 - hidden)), ca.DM.zeros(1, N_HIDDEN))
     r_norm = ca.norm_2(r)
     decay = (P["kappa"] + P["kappa_rf"] * ca.fabs(rf_level)) * r_norm
     Fg, Gg = P["F_gain"], P["G_gain"]

@@ -1,0 +1,155 @@
+"""Controller blocks against the paper's equations, written out again in numpy."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from models import kinematics as kin
+from models.base_motion import base_motion_block
+from models.controllers import neural as nn
+from models.controllers.nn_controller import nn_controller_block
+from models.controllers.pd_step_track import pd_step_track_block
+from models.controllers.reference import joint_reference
+
+DEG = np.pi / 180
+rng = np.random.default_rng(11)
+
+
+@pytest.fixture(scope="module")
+def nn_block():
+    return nn_controller_block()
+
+
+@pytest.fixture(scope="module")
+def pd_block():
+    return pd_step_track_block()
+
+
+def inputs(q=(2.8, 0.0, 0.7), dq=(0, 0, 0), rf=10.0, att=(0, 0, 0), w=(0, 0, 0), dw=(0, 0, 0)):
+    return np.r_[q, dq, rf, att, w, dw, 0, 0, 0]
+
+
+def out(block, name, y):
+    return y[[v.name for v in block.outputs].index(name)]
+
+
+@pytest.mark.parametrize("i", range(10))
+def test_desired_joints_point_at_the_reference_despite_attitude(nn_block, i):
+    att = rng.uniform(-0.15, 0.15, 3)
+    ref = (rng.uniform(-3, 3), rng.uniform(5, 80) * DEG)
+    p = nn_block.parameter_vector(ref_az=ref[0], ref_el=ref[1], rf_enable=0)
+    u = inputs(att=att)
+    y = nn_block.outputs_at(0.0, nn_block.initial_state(0.0, u, p), u, p)
+    qd = [out(nn_block, f"qd_{j}", y) for j in ("az", "cl", "el")]
+    assert qd[1] == 0.0
+    los = kin.boresight_ned_np(qd, att)
+    np.testing.assert_allclose(los, np.array(kin.unit_vector(*ref)).ravel(), atol=1e-12)
+
+
+def test_reference_rates_are_time_derivatives_along_the_base_motion():
+    t, att, w, dw = ca.SX.sym("t"), ca.SX.sym("a", 3), ca.SX.sym("w", 3), ca.SX.sym("dw", 3)
+    f = ca.Function("f", [t, att, w, dw], list(joint_reference(t, ca.vertcat(2.8, 0.7), att, w, dw)))
+    base = base_motion_block()
+    p = base.default_parameters()
+
+    def at(tt):
+        y = base.outputs_at(tt, [], [], p)
+        return [np.array(v).ravel() for v in f(tt, y[:3], y[3:6], y[6:9])]
+    eps = 1e-5
+    for tt in (0.4, 2.3, 7.1):
+        _, dq, ddq = at(tt)
+        np.testing.assert_allclose(dq, (at(tt + eps)[0] - at(tt - eps)[0]) / (2 * eps), atol=1e-8)
+        np.testing.assert_allclose(ddq, (at(tt + eps)[1] - at(tt - eps)[1]) / (2 * eps), atol=1e-7)
+
+
+def test_torque_is_eq17_with_initial_weights(nn_block):
+    """W0 = 0, so tau = Kv r - v = (Kv + Kz (|Z| + Zm)) r with |Z| = |V0| (rf off)."""
+    p = nn_block.parameter_vector(rf_enable=0, ref_az=2.8, ref_el=0.7, tau_max=1e4)
+    q, dq = np.array([2.801, 0.002, 0.699]), np.array([0.01, -0.02, 0.03])
+    u = inputs(q=q, dq=dq)
+    y = nn_block.outputs_at(0.0, nn_block.initial_state(0.0, u, p), u, p)
+    e = np.array([2.8, 0.0, 0.7]) - q
+    r = -dq + 5.0 * e                       # qd is constant: de = -dq
+    z = np.linalg.norm(nn.initial_weights())
+    tau = (20.0 + 50.0 * (z + 50.0)) * r
+    np.testing.assert_allclose(y[:3], tau, rtol=1e-12)
+    assert out(nn_block, "z_norm", y) == pytest.approx(z, rel=1e-14)
+
+
+def test_weight_tuning_is_lewis_law_eq18_eq19():
+    W = rng.normal(size=(nn.N_HIDDEN + 1, 3))
+    V = rng.normal(size=(nn.N_INPUT, nn.N_HIDDEN)) * 0.3
+    x = np.r_[rng.normal(size=nn.N_INPUT - 1), 1.0]
+    r = rng.normal(size=3) * 0.1
+    rf = 7.5
+    P = {"F_gain": 10.0, "G_gain": 10.0, "kappa": 0.1, "kappa_rf": 0.5}
+    dW, dV = nn.weight_derivatives(ca.DM(W), ca.DM(V), ca.DM(x), ca.DM(r), rf, P)
+    # numpy, straight from the paper
+    s = 1 / (1 + np.exp(-V.T @ x))
+    sig = np.r_[s, 1.0]
+    dsig = np.vstack([np.diag(s * (1 - s)), np.zeros((1, nn.N_HIDDEN))])
+    nr = np.linalg.norm(r)
+    F = G = 10.0
+    dW_ref = (F * np.outer(sig, r) - F * np.outer(dsig @ V.T @ x, r) - 0.1 * F * nr * W
+              - 0.5 * abs(rf) * F * nr * W)
+    dV_ref = G * np.outer(x, dsig.T @ W @ r) - 0.1 * G * nr * V - 0.5 * abs(rf) * G * nr * V
+    np.testing.assert_allclose(np.array(dW), dW_ref, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(np.array(dV), dV_ref, rtol=1e-12, atol=1e-14)
+
+
+def test_nn_output_is_eq15():
+    W = rng.normal(size=(nn.N_HIDDEN + 1, 3))
+    V = rng.normal(size=(nn.N_INPUT, nn.N_HIDDEN))
+    x = rng.normal(size=nn.N_INPUT)
+    y, _ = nn.forward(ca.DM(W), ca.DM(V), ca.DM(x))
+    np.testing.assert_allclose(np.array(y).ravel(), W.T @ np.r_[1 / (1 + np.exp(-V.T @ x)), 1],
+                               rtol=1e-13)
+
+
+def test_torque_saturates_at_the_actuator_limit(nn_block):
+    p = nn_block.parameter_vector(rf_enable=0, ref_az=2.8, ref_el=0.7, tau_max=50.0)
+    u = inputs(q=(2.7, 0, 0.7))
+    y = nn_block.outputs_at(0.0, nn_block.initial_state(0.0, u, p), u, p)
+    assert y[0] == 50.0
+
+
+def test_tx_enable_follows_beacon_drop_and_tracking_error(nn_block):
+    p = nn_block.parameter_vector(rf_enable=0, ref_az=2.8, ref_el=0.7)
+    for rf, q_el, expect in ((9.9, 0.7, 1.0), (9.7, 0.7, 0.0),
+                             (9.9, 0.7 + 0.05 * DEG, 1.0), (9.9, 0.7 + 0.15 * DEG, 0.0)):
+        u = inputs(q=(2.8, 0, q_el), rf=rf)
+        y = nn_block.outputs_at(0.0, nn_block.initial_state(0.0, u, p), u, p)
+        assert out(nn_block, "tx_enable", y) == expect, (rf, q_el)
+
+
+def test_pd_torque_is_kv_times_filtered_error(pd_block):
+    p = pd_block.parameter_vector(rf_enable=0, ref_az=2.8, ref_el=0.7)
+    q, dq = np.array([2.799, 0.001, 0.7005]), np.array([0.02, 0.0, -0.01])
+    u = inputs(q=q, dq=dq)
+    y = pd_block.outputs_at(0.0, pd_block.initial_state(0.0, u, p), u, p)
+    e = np.array([2.8, 0, 0.7]) - q
+    np.testing.assert_allclose(y[:3], 200.0 * (-dq + 10.0 * e), rtol=1e-12)
+
+
+def test_step_track_keeps_direction_when_better_and_reverses_when_worse(pd_block):
+    """One dwell with a rising level: step grows 1.2x on the same side; then falling:
+    the direction flips and the step halves."""
+    p = pd_block.parameter_vector(ref_az=2.8, ref_el=0.7)
+    names = [v.name for v in pd_block.outputs]
+    step0 = 0.15 * DEG
+    u = inputs(rf=9.0)
+    x = pd_block.initial_state(0.0, u, p)
+    y = pd_block.outputs_at(0.0, x, u, p)
+    assert y[names.index("offset_xel")] == pytest.approx(step0)  # first move at start
+    h, n_dwell = 1e-3, 250
+    for k in range(n_dwell):  # level rose after the cross-elevation move
+        x = pd_block.do_step(k * h, x, inputs(rf=9.5), p, h)
+    y = pd_block.outputs_at(0.0, x, u, p)
+    assert y[names.index("step_xel")] == pytest.approx(1.2 * step0)
+    assert y[names.index("axis")] == 1 and y[names.index("offset_el")] == pytest.approx(step0)
+    for k in range(n_dwell):  # level fell after the elevation move
+        x = pd_block.do_step((n_dwell + k) * h, x, inputs(rf=9.2), p, h)
+    y = pd_block.outputs_at(0.0, x, u, p)
+    assert y[names.index("step_el")] == pytest.approx(0.5 * step0)
+    # back on cross-elevation, moving on in the direction that worked
+    assert y[names.index("offset_xel")] == pytest.approx(step0 + 1.2 * step0)
