@@ -479,68 +479,44 @@ def _controller_section(ctx, la) -> str:
         "what counts there.")
 
 
+def _png_file(path) -> str:
+    """``<img>`` of a PNG file, re-encoded without its text chunks (no software URL)."""
+    from PIL import Image
+    buf = io.BytesIO()
+    with Image.open(path) as im:
+        im.save(buf, format="PNG")  # metadata is not carried over unless asked for
+    data = base64.b64encode(buf.getvalue()).decode("ascii")
+    return f'<img alt="figure" src="data:image/png;base64,{data}">'
+
+
 def _time_responses(ctx, results_dir) -> str:
-    """Equivalent az/el and pointing error of every run in the results folder.
+    """The paper's Figs. 3-6 and pointing numbers from the scenario's results folder.
 
-    Runs are grouped by controller model (from the result metadata) and by still /
-    moving base (from the run name), one figure per group: the paper's Figs. 3 and 4
-    (still) and 5 and 6 (moving).
+    Reads what ``cosim run`` writes: ``summary.json`` with the ``pointing`` metrics
+    (:mod:`analysis.metrics`) and the run files; the figures are
+    :func:`analysis.paper_figures.plot_paper_figures`.
     """
-    import matplotlib.pyplot as plt
-    import numpy as np
+    import tempfile
 
-    from cosim.results import read_results
+    from analysis.paper_figures import plot_paper_figures
     folder = Path(results_dir) if results_dir else Path("results") / ctx.name
-    files = sorted(list(folder.glob("*.parquet")) + list(folder.glob("*.csv"))) \
-        if folder.is_dir() else []
-    if not files:
-        return _p(f"No results found in {folder}: run `cosim run {ctx.name}` first; the "
-                  "time responses are not shown.")
-    groups, rows = {}, []
-    for f in files:
-        df, meta = read_results(f)
-        name = meta.get("name", f.stem)
-        models = [v.get("model") for v in meta.get("fmus", {}).values()
-                  if v.get("model") in _CONTROLLERS]
-        base = "moving base" if "moving" in name else "still base" if "still" in name else ""
-        groups.setdefault((models[0] if models else "", base), []).append((name, df))
-        pe = [c for c in df.columns if c.endswith(".pointing_error")]
-        if pe:
-            t, e = df["time"].to_numpy(), np.rad2deg(df[pe[0]].to_numpy())
-            above = np.nonzero(e >= 0.2)[0]
-            if not len(above):
-                t02 = float(t[0])
-            elif above[-1] + 1 < len(t):
-                t02 = float(t[above[-1] + 1])
-            else:
-                t02 = float("nan")  # still above at the end
-            rows.append((name, float(e[0]), float(e[-1]), t02))
-    out = []
-    for (model, base), runs in sorted(groups.items()):
-        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.5))
-        for name, df in runs:
-            az = [c for c in df.columns if c.endswith(".az_eq")]
-            el = [c for c in df.columns if c.endswith(".el_eq")]
-            pe = [c for c in df.columns if c.endswith(".pointing_error")]
-            if az and el:
-                ax1.plot(np.rad2deg(df[az[0]]), np.rad2deg(df[el[0]]), label=name)
-            if pe:
-                ax2.semilogy(df["time"], np.maximum(np.rad2deg(df[pe[0]]), 1e-4), label=name)
-        ax1.set_xlabel("equivalent azimuth [deg]")
-        ax1.set_ylabel("equivalent elevation [deg]")
-        ax2.axhline(0.2, color="k", ls="--", lw=0.7)
-        ax2.set_xlabel("time [s]")
-        ax2.set_ylabel("pointing error [deg]")
-        for a in (ax1, ax2):
-            a.grid(True, which="both", alpha=0.3)
-            a.legend(fontsize=7)
-        fig.suptitle(f"{model or 'runs'} {base}".strip() + " (paper Figs. "
-                     + ("5-6" if "moving" in base else "3-4") + ")")
-        fig.tight_layout()
-        out.append(_png(fig))
-    table = _table(("run", "initial error [deg]", "final error [deg]",
-                    "below 0.2 deg for good from [s]"), rows) if rows else ""
-    return (_p(f"Runs read from {folder}: {len(files)}.") + table + "".join(out))
+    summary = folder / "summary.json"
+    if not summary.is_file():
+        return _p(f"No results found in {folder} (no summary.json): run `cosim run "
+                  f"{ctx.name}` first; the time responses are not shown.")
+    runs = json.loads(summary.read_text()).get("runs", [])
+    keys = ("controller", "disturbance", "initial_error_deg", "t_acquire_s",
+            "final_error_deg", "max_error_after_acquire_deg", "peak_torque_Nm")
+    rows = [(r["name"], r.get("status"), *(r.get("metrics", {}).get(k) for k in keys))
+            for r in runs]
+    with tempfile.TemporaryDirectory(prefix="report-figs-") as tmp:
+        figs = "".join(_png_file(p) for p in plot_paper_figures(folder, tmp))
+    if not figs:
+        figs = _p("The runs carry no pointing metrics (controller, disturbance): no "
+                  "figures. Scenarios with metrics = [\"pointing\"] get them.")
+    return (_p(f"{len(runs)} runs read from {folder}. t_acquire: time after which the "
+               "pointing error stays below 0.2 deg (None: never).")
+            + _table(("run", "status", *keys), rows) + figs)
 
 
 # -- command line ---------------------------------------------------------------------------

@@ -5,7 +5,6 @@ import math
 import re
 
 import numpy as np
-import pandas as pd
 import pytest
 
 from analysis.loops import analyze_loops
@@ -17,27 +16,23 @@ JSON_KEYS = {"axis", "J_eff", "b_eff", "Kv", "lambda", "phase_margin_deg", "gain
 
 
 @pytest.fixture(scope="module")
-def fake_results(tmp_path_factory):
-    """A results folder with one run whose pointing error leaves 0.2 deg at t = 1.5 s."""
-    d = tmp_path_factory.mktemp("results")
-    t = np.arange(0, 3.001, 0.01)
-    err_deg = np.where(t < 1.5, 1.0 - 0.8 * t / 1.5 + 0.01, 0.05)
-    pd.DataFrame({"time": t, "gimbal.az_eq": np.deg2rad(160 + 0.1 * t),
-                  "gimbal.el_eq": np.deg2rad(40 + 0.2 * t),
-                  "beacon.pointing_error": np.deg2rad(err_deg)}).to_csv(d / "start_a.csv",
-                                                                         index=False)
-    return d
+def paper_results(tmp_path_factory):
+    """Two of the paper's runs, 3 s long, written the way `cosim run` writes them."""
+    import cosim
+    out = tmp_path_factory.mktemp("results")
+    cosim.run_scenario("paper", cases=["nn_q1_still", "nn_q1_moving"], out=out, stop=3.0)
+    return out
 
 
 @pytest.fixture(scope="module")
-def report(built_fmus, fake_results, tmp_path_factory):
+def report(built_fmus, paper_results, tmp_path_factory):
     fmus = {k: str(v) for k, v in built_fmus.items()}
     if "NnController" not in fmus:
         from fmus.build import build_fmu
         from models.controllers.nn_controller import nn_controller_block
         fmus["NnController"] = str(build_fmu(nn_controller_block(),
                                              tmp_path_factory.mktemp("ctrl")))
-    rep = build_report("open_loop_demo", fake_results, measure=True, frf_points=3, fmus=fmus)
+    rep = build_report("paper", paper_results, measure=True, frf_points=3, fmus=fmus)
     out = tmp_path_factory.mktemp("report")
     page, js = rep.write(out)
     return page.read_text(), json.loads(js.read_text())
@@ -57,7 +52,7 @@ def test_report_has_every_section_and_no_external_reference(report):
 def test_report_json_matches_the_analysis(report):
     _, js = report
     assert [a["axis"] for a in js["axes"]] == ["az", "cl", "el"]
-    ctx = scenario_context("open_loop_demo")
+    ctx = scenario_context("paper")
     la = analyze_loops(ctx.op)
     for row, ax in zip(js["axes"], la.axes):
         assert JSON_KEYS <= set(row)
@@ -70,14 +65,19 @@ def test_report_json_matches_the_analysis(report):
     assert set(js["base_motion_rejection_db"]) == {"wx", "wy", "wz"}
 
 
-def test_report_reads_time_responses(report):
+def test_report_reads_time_responses(report, paper_results):
+    from cosim.results import read_results
     page, _ = report
     sec = page.split('id="time-responses"')[1]
-    assert "start_a" in sec and "data:image/png" in sec
-    # the table states when the error last left 0.2 deg: 1.5 s in the fake run
+    assert "nn_q1_still" in sec and "data:image/png" in sec
+    # the acquisition time in the table is when the error last leaves 0.2 deg
+    df, _ = read_results(paper_results / "nn_q1_still.parquet")
+    t, e = df["time"].to_numpy(), np.degrees(df["beacon.pointing_error"].to_numpy())
+    expect = t[np.nonzero(e >= 0.2)[0][-1] + 1]
     cells = re.findall(r"<td>([^<]*)</td>", sec)
-    i = cells.index("start_a")
-    assert float(cells[i + 3]) == pytest.approx(1.5, abs=0.011)
+    i = cells.index("nn_q1_still")
+    assert cells[i + 1] == "ok" and cells[i + 2] == "NnController"
+    assert float(cells[i + 5]) == pytest.approx(expect, abs=1e-9)
 
 
 def test_report_says_when_results_are_missing(tmp_path, capsys):
