@@ -23,7 +23,7 @@ without it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import control
 import numpy as np
@@ -110,7 +110,6 @@ class MeasuredFRF:
     delay_steps: int = 0
     peak_speed: float = float("nan")
     data: object = None
-    notes: list = field(default_factory=list)
 
     def sampling_factor(self, omega=None) -> np.ndarray:
         """``exp(-j w h (k + 1/2))``: ZOH plus ``k`` steps of delay."""

@@ -229,13 +229,38 @@ class LoopAnalysis:
         """All closed-loop poles in the open left half plane."""
         return bool(np.all(self.closed_loop_poles.real < 0))
 
+    def mimo_singular_values(self, omega=None) -> dict:
+        """``{"L", "S", "T": (n, 3) singular values}`` of the 3x3 loop over ``omega``."""
+        omega = self.omega if omega is None else np.asarray(omega, float)
+        Lj = np.moveaxis(self.L(1j * omega), -1, 0)       # (n, 3, 3)
+        S = np.linalg.inv(np.eye(3) + Lj)
+        return {"L": np.linalg.svd(Lj, compute_uv=False),
+                "S": np.linalg.svd(S, compute_uv=False),
+                "T": np.linalg.svd(np.eye(3) - S, compute_uv=False)}
+
     def mimo_sigma(self, omega=None):
         """Largest singular value of the MIMO ``S = (I + L)^-1`` over ``omega``."""
-        omega = self.omega if omega is None else omega
-        Lj = self.L(1j * omega)  # (3, 3, n)
-        I = np.eye(3)
-        return np.array([np.linalg.svd(np.linalg.inv(I + Lj[:, :, k]), compute_uv=False)[0]
-                         for k in range(len(omega))])
+        return self.mimo_singular_values(omega)["S"][:, 0]
+
+    def mimo_plot(self, fig=None):
+        """Singular values of the 3x3 L, and the largest of S and T, over frequency."""
+        import matplotlib.pyplot as plt
+        fig = fig or plt.figure(figsize=(8, 4.5))
+        ax = fig.subplots()
+        w = self.omega
+        sv = self.mimo_singular_values(w)
+        for k in range(3):
+            ax.semilogx(w, 20 * np.log10(sv["L"][:, k]), color="C0", lw=1,
+                        label="sigma_i(L)" if k == 0 else None)
+        ax.semilogx(w, 20 * np.log10(sv["S"][:, 0]), color="C1", label="sigma_max(S)")
+        ax.semilogx(w, 20 * np.log10(sv["T"][:, 0]), color="C2", label="sigma_max(T)")
+        ax.set_ylim(-60, 60)
+        ax.set_xlabel("frequency [rad/s]")
+        ax.set_ylabel("singular value [dB]")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+        ax.set_title("3x3 loop at the plant input")
+        return fig
 
     def plot(self, fig=None):
         """Bode magnitude and phase of L, S and T for every axis (one figure)."""

@@ -193,8 +193,20 @@ class Report:
         out.mkdir(parents=True, exist_ok=True)
         page, js = out / "report.html", out / "analysis.json"
         page.write_text(self.html(), encoding="utf-8")
-        js.write_text(json.dumps(self.summary, indent=2, default=_json_default), encoding="utf-8")
+        js.write_text(json.dumps(_finite(self.summary), indent=2, default=_json_default,
+                                 allow_nan=False), encoding="utf-8")
         return page, js
+
+
+def _finite(obj):
+    """JSON has no inf/nan: None for them, recursively."""
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
 
 
 def _json_default(v):
@@ -310,7 +322,8 @@ def build_report(scenario=None, results_dir=None, measure: bool = True,
         + _p(f"Peak of the largest singular value of S = (I + L)^-1: {sig.max():.4f} at "
              f"{la.omega[int(np.argmax(sig))]:.3g} rad/s.")
         + _p("MIMO disk margin: " + (f"{la.mimo_disk_margin:.4f}" if la.mimo_disk_margin
-                                     is not None else "not computed. " + " ".join(la.notes))))
+                                     is not None else "not computed. " + " ".join(la.notes)))
+        + _png(la.mimo_plot()))
 
     # measured FRF
     frf_err = {j: (None, None) for j in JOINTS}
@@ -472,11 +485,16 @@ def _controller_section(ctx, la) -> str:
         zoh = math.degrees(wc * ctx.step / 2)  # phase of exp(-j w h / 2) at crossover
         rows.append((a.axis, Kv_eff[0], wc, a.margins.phase_margin_deg,
                      a.margins.phase_margin_deg - zoh, wc * ctx.step))
+    from analysis.rejection import base_motion_rejection
+    paper = base_motion_rejection(ctx.op, "sliding", Kv_eff, ctx.lam).paper_error_deg()
     return text + _table(("axis", "effective Kv", "w_c [rad/s]", "PM continuous [deg]",
                           "PM with ZOH at h [deg]", "w_c h [rad]"), rows) + _p(
         "With w_c h approaching 1 the loop is no longer a continuous one: the ZOH "
         "estimate above is first-order only, and the co-simulation's own result is "
-        "what counts there.")
+        "what counts there. At the paper's base-motion frequencies, far below that, the "
+        "effective gain predicts a pointing-error amplitude of "
+        + ", ".join(f"{v:.2g} deg at {w:g} rad/s" for w, v in paper.items())
+        + " (PD part alone: see Base-motion rejection).")
 
 
 def _png_file(path) -> str:
