@@ -39,6 +39,7 @@ one ``numpy.take`` gathers it.
 from __future__ import annotations
 
 import collections
+import io
 import ctypes
 import shutil
 import tempfile
@@ -241,7 +242,9 @@ class Master:
             comp = self.system.components[name]
             d = tempfile.mkdtemp(prefix=f"cosim-{name}-")
             self._dirs.append(d)
-            fmpy.extract(str(comp.path), unzipdir=d)
+            # the archive as bound, not the file as it is now (it may have been rebuilt)
+            fmpy.extract(io.BytesIO(comp.archive) if comp.archive else str(comp.path),
+                         unzipdir=d)
             fmu = FMU2Slave(guid=comp.md.guid, unzipDirectory=d, instanceName=name,
                             modelIdentifier=comp.md.coSimulation.modelIdentifier)
             self._call(name, "fmi2Instantiate", ex.start,

@@ -32,18 +32,31 @@ _DESCRIPTIONS: dict = {}
 
 def read_description(path: Path):
     """The modelDescription of an FMU (cached by path and mtime), checked to be FMI 2.0 CS."""
+    return read_fmu(path)[0]
+
+
+def read_fmu(path: Path):
+    """``(modelDescription, archive bytes)`` of an FMU, cached by path and mtime.
+
+    The bytes are what a bound system later extracts, so an FMU rebuilt on disk
+    after binding (another process running ``cosim build``) cannot hand the master
+    a binary whose GUID differs from the description it checked.
+    """
+    import io
+
     import fmpy
     key = (str(path), os.stat(path).st_mtime_ns)
     if key not in _DESCRIPTIONS:
+        archive = Path(path).read_bytes()
         try:
-            md = fmpy.read_model_description(str(path), validate=False)
+            md = fmpy.read_model_description(io.BytesIO(archive), validate=False)
         except Exception as e:  # fmpy raises plain Exceptions on broken archives
             raise ScenarioError(f"{path}: cannot read modelDescription.xml: {e}") from None
         if md.fmiVersion != "2.0":
             raise ScenarioError(f"{path}: FMI {md.fmiVersion}; only FMI 2.0 is supported")
         if md.coSimulation is None:
             raise ScenarioError(f"{path}: not a Co-Simulation FMU")
-        _DESCRIPTIONS[key] = md
+        _DESCRIPTIONS[key] = (md, archive)
     return _DESCRIPTIONS[key]
 
 
@@ -84,6 +97,8 @@ class Component:
     path : Path
         The ``.fmu`` file.
     md : fmpy ModelDescription
+    archive : bytes
+        The ``.fmu`` as it was when bound (the master extracts these bytes).
     rate : int
         Base steps per own step.
     values : dict
@@ -97,6 +112,7 @@ class Component:
     path: Path
     md: object
     rate: int = 1
+    archive: bytes = field(default=b"", repr=False)
     values: dict = field(default_factory=dict)
     feedthrough: dict = field(default_factory=dict)
 
@@ -324,7 +340,8 @@ def bind(scenario: Scenario, case: str | None = None, fmu_paths: dict | None = N
     for name, spec in scenario.components.items():
         fmu = the_case.components.get(name, spec.fmu)
         path = (fmu_paths or {}).get(name) or resolve_fmu(fmu, scenario.base_dir)
-        comps[name] = Component(name, Path(path), read_description(Path(path)), spec.rate)
+        md, archive = read_fmu(Path(path))
+        comps[name] = Component(name, Path(path), md, spec.rate, archive=archive)
     conns = _expand(scenario, comps)
     connected_inputs = {(c.dst, c.dst_var.name): c for c in conns}
 

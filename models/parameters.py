@@ -194,11 +194,19 @@ NN_CONTROLLER = CONTROLLER_COMMON + (
     Variable("kappa_rf", "1/V", "RF e-modification gain kappa_rf.", 0.5, 0.0, 100.0),
     Variable("Kz", "N.m.s/rad", "Robustifying gain Kz of eq (20).", 50.0, 0.0, 1e4),
     Variable("Zm", "1", "Bound on the ideal weights Zm of eq (20).", 50.0, 0.0, 1e4),
+    # Kv + Kz (|Z| + Zm) = 2570 N.m.s/rad acts on dq like a derivative gain; sampled at
+    # 1 ms against the smallest eigenvalue of M (1.28 kg.m2 at el = 37 deg) it gives
+    # K h / J = 2.0, the stability limit of the sampled loop (measured: canted-level
+    # and azimuth chatter at 500 Hz in the torque limit with the base moving). The
+    # default variant caps it at half that limit.
+    Variable("kd_max", "N.m.s/rad", "Default variant: cap on Kv + Kz (|Z| + Zm), the "
+             "loop derivative gain (the sampled loop is stable below 2 J_min / h).",
+             1000.0, 0.0, 1e6),
     Variable("K_rf", "N.m/V", "RF robustifying gain K_rf of eq (21), as printed (literal "
              "variant: v_rf = -K_rf |Z| |RF| d).", 1200.0, 0.0, 1e6),
     Variable("K_rf_scaled", "N.m/V", "Default variant: v_rf = -K_rf_scaled |Z| "
              "sqrt(rf_max eRF) d, scaled to the loop stiffness (Kv + Kz(|Z| + Zm)) lambda.",
-             20.0, 0.0, 1e6),
+             8.0, 0.0, 1e6),
     _angle("scan_radius", "Conical-scan radius far from the peak.", 0.05, 0.0, 1.0),
     _angle("scan_radius_min", "Conical-scan radius on the peak.", 0.01, 0.0, 1.0),
     Variable("scan_frequency", "rad/s", "Conical-scan angular frequency.", 25.0, 0.1, 500.0),

@@ -62,17 +62,20 @@ def test_reference_rates_are_time_derivatives_along_the_base_motion():
         np.testing.assert_allclose(ddq, (at(tt + eps)[1] - at(tt - eps)[1]) / (2 * eps), atol=1e-7)
 
 
-def test_torque_is_eq17_with_initial_weights(nn_block):
-    """W0 = 0, so tau = Kv r - v = (Kv + Kz (|Z| + Zm)) r with |Z| = |V0| (rf off)."""
-    p = nn_block.parameter_vector(rf_enable=0, ref_az=2.8, ref_el=0.7, tau_max=1e4)
+@pytest.mark.parametrize("variant", [0, 1])
+def test_torque_is_eq17_with_initial_weights(nn_block, variant):
+    """W0 = 0, so tau = Kv r - v = (Kv + Kz (|Z| + Zm)) r with |Z| = |V0| (rf off);
+    the default variant caps the bracket at kd_max = 1000 N.m.s/rad."""
+    p = nn_block.parameter_vector(rf_enable=0, ref_az=2.8, ref_el=0.7, tau_max=1e4,
+                                  variant=variant)
     q, dq = np.array([2.801, 0.002, 0.699]), np.array([0.01, -0.02, 0.03])
     u = inputs(q=q, dq=dq)
     y = nn_block.outputs_at(0.0, nn_block.initial_state(0.0, u, p), u, p)
     e = np.array([2.8, 0.0, 0.7]) - q
     r = -dq + 5.0 * e                       # qd is constant: de = -dq
     z = np.linalg.norm(nn.initial_weights())
-    tau = (20.0 + 50.0 * (z + 50.0)) * r
-    np.testing.assert_allclose(y[:3], tau, rtol=1e-12)
+    gain = 20.0 + 50.0 * (z + 50.0) if variant == 0 else 1000.0
+    np.testing.assert_allclose(y[:3], gain * r, rtol=1e-12)
     assert out(nn_block, "z_norm", y) == pytest.approx(z, rel=1e-14)
 
 

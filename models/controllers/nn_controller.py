@@ -99,7 +99,9 @@ def _laws(t, x, u, P):
     W, V = nn.unpack(weights)
     f_hat, _ = nn.forward(W, V, x_nn)
     z_norm = ca.sqrt(ca.sumsqr(W) + ca.sumsqr(V))
-    v = -P["Kz"] * (z_norm + P["Zm"]) * r                                   # eq (20)
+    kz_gain = P["Kz"] * (z_norm + P["Zm"])                                   # eq (20)
+    kz_gain = ca.if_else(literal, kz_gain, ca.fmin(kz_gain, ca.fmax(P["kd_max"] - kv, 0)))
+    v = -kz_gain * r
 
     # eq (21): magnitude |Z| |RF| (literal) or |Z| eRF (default), per-axis direction
     direction = ca.if_else(literal, dir_latched, unit_direction(grad))
