@@ -17,10 +17,10 @@ JSON_KEYS = {"axis", "J_eff", "b_eff", "Kv", "lambda", "phase_margin_deg", "gain
 
 @pytest.fixture(scope="module")
 def paper_results(tmp_path_factory):
-    """Two of the paper's runs, 3 s long, written the way `cosim run` writes them."""
+    """Two of the paper's runs, 5 s long, written the way `cosim run` writes them."""
     import cosim
     out = tmp_path_factory.mktemp("results")
-    cosim.run_scenario("paper", cases=["nn_q1_still", "nn_q1_moving"], out=out, stop=3.0)
+    cosim.run_scenario("paper", cases=["nn_q1_still", "nn_q1_moving"], out=out, stop=5.0)
     return out
 
 
@@ -73,11 +73,15 @@ def test_report_reads_time_responses(report, paper_results):
     # the acquisition time in the table is when the error last leaves 0.2 deg
     df, _ = read_results(paper_results / "nn_q1_still.parquet")
     t, e = df["time"].to_numpy(), np.degrees(df["beacon.pointing_error"].to_numpy())
-    expect = t[np.nonzero(e >= 0.2)[0][-1] + 1]
+    above = np.nonzero(e >= 0.2)[0]
     cells = re.findall(r"<td>([^<]*)</td>", sec)
     i = cells.index("nn_q1_still")
     assert cells[i + 1] == "ok" and cells[i + 2] == "NnController"
-    assert float(cells[i + 5]) == pytest.approx(expect, abs=1e-9)
+    if len(above) and above[-1] + 1 == len(t):   # still above at the end: never acquired
+        assert cells[i + 5] == "None"
+    else:
+        expect = t[above[-1] + 1] if len(above) else t[0]
+        assert float(cells[i + 5]) == pytest.approx(expect, abs=1e-9)
 
 
 def test_report_says_when_results_are_missing(tmp_path, capsys):
