@@ -1,0 +1,286 @@
+"""Running a sweep on Dask: one task per sample through the same master as ``cosim run``.
+
+The driver draws every sample, resolves (and builds) every FMU once, then submits
+:func:`run_sample` per sample to a ``dask.distributed`` cluster: a LocalCluster of
+``workers`` processes with one thread each, or an existing scheduler. Results are
+written as they complete (:mod:`cosim.sweep.store`), so an interrupted sweep
+resumes without redoing finished samples.
+
+Failures:
+
+* a sample whose binding or simulation fails (a :class:`~cosim.errors.CosimError`,
+  e.g. a parameter outside the FMU's range) is a result: ``status = "failed"``
+  with the one-line error, and the sweep goes on;
+* anything else raised in a task is retried (``retries``) on any worker, then
+  recorded as failed with its type and message;
+* a worker that dies has its tasks re-run elsewhere by the scheduler (up to
+  ``distributed.scheduler.allowed-failures`` times, then ``KilledWorker``,
+  recorded as failed).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+import uuid
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+from ..errors import CosimError, ScenarioError
+from ..runner import as_scenario
+from ..scenario import Case, Scenario
+from .sampling import Sample, SampleContext, draw
+from .spec import Compliance, SweepSpec, load_sweep
+from .store import SweepStore
+
+__all__ = ["SampleTask", "SweepResult", "run_sample", "run_sweep", "make_client",
+           "DEFAULT_RETRIES"]
+
+#: Re-runs of a task that raised something other than a CosimError.
+DEFAULT_RETRIES = 2
+
+
+@dataclass(frozen=True)
+class SampleTask:
+    """Everything a worker needs for one sample (pickled to it).
+
+    ``paths`` are the driver's resolved FMU files; a worker on another host
+    without them falls back to ``fmus`` (built-in names are built there).
+    """
+
+    scenario: Scenario
+    case: str
+    sample: Sample
+    seed: int
+    paths: dict
+    fmus: dict
+    limits: Compliance = field(default_factory=Compliance)
+
+
+@dataclass
+class SweepResult:
+    """Outcome of :func:`run_sweep`.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per sample (sorted by ``sample``).
+    summary : pandas.DataFrame
+        :func:`cosim.sweep.stats.summarize` of the table.
+    out : Path or None
+    ran : list of int
+        Samples run by this call (the others were already written).
+    files : list of Path
+    """
+
+    table: object
+    summary: object
+    out: Path | None
+    ran: list
+    files: list = field(default_factory=list)
+
+
+def _base_row(task: SampleTask) -> dict:
+    s = task.sample
+    row = {"sample": s.index, "seed": task.seed, "status": "failed", "error": None,
+           "steps": 0, "wall_s": 0.0}
+    for name, value in s.values.items():
+        row[f"fmu.{name}" if name in s.components else name] = value
+    return row
+
+
+def _failed(task: SampleTask, error: str) -> dict:
+    row = _base_row(task)
+    row["error"] = " ".join(str(error).split())
+    return row
+
+
+def run_sample(task: SampleTask) -> dict:
+    """Run one sample (on a worker); returns its result row.
+
+    Returns
+    -------
+    dict
+        ``sample, seed, status, error, steps, wall_s``, the sampled values, the
+        scenario's metrics and :func:`cosim.sweep.compliance.run_metrics`.
+    """
+    from ..master import Master
+    from ..metrics import evaluate
+    from ..system import bind, resolve_fmu
+    from .compliance import run_metrics
+    sc, s = task.scenario, task.sample
+    base = sc.case(task.case)
+    case = Case(f"sample_{s.index:06d}", {**base.parameters, **s.parameters},
+                base.description, {**base.components, **s.components})
+    sc = replace(sc, cases=[case])
+    row = _base_row(task)
+    try:
+        paths = {c: Path(p) if Path(p).is_file() else resolve_fmu(task.fmus[c], sc.base_dir)
+                 for c, p in task.paths.items()}
+        result = Master(bind(sc, case.name, paths)).run()
+    except CosimError as e:
+        row["error"] = " ".join(str(e).split())
+        return row
+    evaluate(result, sc.metrics)
+    row.update(status=result.status, error=result.error, steps=result.steps,
+               wall_s=result.wall_s)
+    # the sweep's own acquisition (at its limit) wins over a metric's of the same name
+    for k, v in {**result.metrics, **run_metrics(result.data, task.limits)}.items():
+        row[k if k not in row else f"metric.{k}"] = v
+    return row
+
+
+def make_client(workers: int | None = None, scheduler: str | None = None):
+    """A ``distributed.Client``: to ``scheduler``, or on a new LocalCluster.
+
+    Parameters
+    ----------
+    workers : int, optional
+        LocalCluster worker processes (1 thread each); default: the CPU count.
+    scheduler : str, optional
+        ``tcp://host:8786`` of a running ``dask scheduler``.
+    """
+    from distributed import Client, LocalCluster
+    if scheduler:
+        try:
+            return Client(scheduler, timeout="20s")
+        except OSError as e:
+            raise ScenarioError(f"cannot reach the Dask scheduler {scheduler}: {e}") from None
+    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                           processes=True, dashboard_address=None,
+                           silence_logs=logging.ERROR)
+    return Client(cluster)
+
+
+def _load(scenario, spec):
+    if spec is not None:
+        return as_scenario(scenario), spec
+    if isinstance(scenario, Scenario):
+        raise ScenarioError("run_sweep: give the sweep table (spec) with a Scenario object")
+    return load_sweep(scenario)
+
+
+def run_sweep(scenario, samples: int | None = None, seed: int | None = None,
+              workers: int | None = None, scheduler: str | None = None, out=None,
+              resume: bool = False, case: str | None = None, stop: float | None = None,
+              spec: SweepSpec | None = None, client=None, progress: bool = True,
+              indices=None, on_result=None, retries: int = DEFAULT_RETRIES) -> SweepResult:
+    """Run a Monte Carlo sweep; write parts, ``samples.parquet``, statistics and plots.
+
+    Parameters
+    ----------
+    scenario : str, Path or Scenario
+        A scenario file with a ``[sweep]`` table (or a built-in name); a Scenario
+        needs ``spec``.
+    samples : int, optional
+        Number of samples (default: ``sweep.samples``).
+    seed : int, optional
+        Root seed (default: ``sweep.seed``, else 0).
+    workers, scheduler
+        See :func:`make_client`; ignored when ``client`` is given.
+    out : path, optional
+        Results folder; None keeps everything in memory.
+    resume : bool
+        Continue the sweep in ``out``: samples already written are not re-run.
+    case : str, optional
+        Base case (default: ``sweep.case``, else the first).
+    stop : float, optional
+        Experiment stop time override [s].
+    spec : SweepSpec, optional
+        The sweep table, when not read from the file.
+    client : distributed.Client, optional
+        Use this client (not closed here).
+    progress : bool
+        tqdm bar over completed samples on stderr.
+    indices : iterable of int, optional
+        Run only these samples of ``range(samples)``.
+    on_result : callable, optional
+        ``on_result(row)`` after each row is written.
+    retries : int
+        Dask retries of a task that raised unexpectedly.
+
+    Returns
+    -------
+    SweepResult
+    """
+    from distributed import as_completed
+    from tqdm import tqdm
+
+    from .stats import summarize
+    sc, spec = _load(scenario, spec)
+    if stop is not None:
+        sc = sc.with_experiment(stop)
+    n = samples if samples is not None else spec.samples
+    if n is None or n < 1:
+        raise ScenarioError("sweep: give the number of samples (--samples N or sweep.samples)")
+    seed = int(seed if seed is not None else spec.seed or 0)
+    ctx = SampleContext(sc, case or spec.case, spec)  # builds every FMU once, here
+    wanted = sorted(set(range(n) if indices is None else indices) & set(range(n)))
+    manifest = {"scenario": sc.name, "source": str(sc.source), "case": ctx.case.name,
+                "stop": sc.experiment.stop, "step": sc.experiment.step, "seed": seed,
+                "sweep": spec.digest()}
+    store = SweepStore(out, manifest, resume) if out is not None else None
+    done = store.done() if store else set()
+    todo = [i for i in wanted if i not in done]
+    tasks = {}
+    for i in todo:
+        s = draw(ctx, seed, i)
+        paths = ctx.paths(s.components)
+        tasks[i] = SampleTask(sc, ctx.case.name, s, seed, {c: str(p) for c, p in paths.items()},
+                              {c: ctx.fmu_of(c, s.components) for c in sc.components},
+                              spec.compliance)
+    rows = []
+    own = client is None and bool(todo)
+    if own:
+        client = make_client(workers, scheduler)
+    futures = {}
+    try:
+        token = uuid.uuid4().hex[:8]  # keys unique per call: a reused client caches by key
+        futures = {client.submit(run_sample, t, key=f"sample-{i:06d}-{token}",
+                                 retries=retries): i for i, t in tasks.items()}
+        with tqdm(total=len(wanted), initial=len(wanted) - len(todo), unit="sample",
+                  file=sys.stderr, disable=not progress, desc=sc.name) as bar:
+            for fut in as_completed(futures):
+                i = futures[fut]
+                if fut.status == "finished":
+                    row = fut.result()
+                else:
+                    exc = fut.exception()
+                    row = _failed(tasks[i], f"{type(exc).__name__}: {exc}")
+                fut.release()
+                if store:
+                    store.write(row)
+                rows.append(row)
+                bar.update(1)
+                if on_result:
+                    on_result(row)
+    finally:
+        for fut in futures:
+            fut.cancel()
+        if own:
+            cluster = getattr(client, "cluster", None)
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    files = []
+    if store:
+        table, path = store.merge(wanted)
+        files.append(path)
+    else:
+        import pandas as pd
+        table = pd.DataFrame(rows).sort_values("sample", ignore_index=True)
+    summary = summarize(table, spec)
+    if store:
+        from .plots import write_plots
+        files.append(_write_summary(summary, store.out))
+        files += write_plots(table, spec, store.out)
+    return SweepResult(table, summary, store.out if store else None, todo, files)
+
+
+def _write_summary(summary, out: Path) -> Path:
+    import json
+
+    from .store import atomic_write
+    text = json.dumps(summary.to_dict(orient="records"), indent=2, default=str)
+    return atomic_write(Path(out) / "summary.json", lambda p: Path(p).write_text(text))

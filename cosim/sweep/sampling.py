@@ -1,0 +1,207 @@
+"""Drawing the samples of a sweep: every value from (seed, sample index, quantity name).
+
+Each quantity of each sample has its own random stream,
+``SeedSequence(seed, spawn_key=(index, crc32(name)))``, so a sample's values do not
+depend on the number of samples, on which worker runs it, on the order samples
+finish, nor on the other quantities declared (adding one changes no other).
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ScenarioError, UnitError
+from ..scenario import Scenario, split_ref
+from ..system import read_description, resolve_fmu
+from ..units import UnitTable, parse_quantity
+from .spec import Distribution, SweepSpec
+
+__all__ = ["Sample", "SampleContext", "draw", "draw_all", "rng_for", "SEED_RANGE"]
+
+#: Range of the integer noise seeds drawn per sample (the beacon's Park-Miller range).
+SEED_RANGE = (1, 2147483646)
+
+
+@dataclass
+class Sample:
+    """One sample: what was drawn and what it sets.
+
+    Attributes
+    ----------
+    index : int
+    values : dict
+        ``{quantity name: drawn value}`` in the distribution's unit (a choice as written).
+    parameters : dict
+        ``{"comp.var": value}`` overrides on top of the base case (quantity strings
+        or numbers in the variable's unit).
+    components : dict
+        ``{component: FMU}`` swaps.
+    """
+
+    index: int
+    values: dict = field(default_factory=dict)
+    parameters: dict = field(default_factory=dict)
+    components: dict = field(default_factory=dict)
+
+
+def rng_for(seed: int, index: int, name: str) -> np.random.Generator:
+    """The random generator of quantity ``name`` in sample ``index``."""
+    return np.random.default_rng(np.random.SeedSequence(
+        int(seed), spawn_key=(int(index), zlib.crc32(name.encode()))))
+
+
+def _draw_one(d: Distribution, rng: np.random.Generator):
+    if d.kind == "uniform":
+        return float(rng.uniform(*d.args))
+    if d.kind == "normal":
+        return float(rng.normal(*d.args))
+    k = int(rng.choice(len(d.args), p=d.weights))
+    v = d.args[k]
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else v
+
+
+def _quantity(x, unit):
+    """A scenario value: ``"<x> <unit>"`` at full precision, or the bare number."""
+    return f"{x:.17g} {unit}" if unit else x
+
+
+class SampleContext:
+    """What drawing needs to know of the scenario: FMUs and nominal values.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    case : str or None
+        Base case of the samples.
+    spec : SweepSpec
+    fmu_paths : dict, optional
+        ``{FMU name or path: Path}`` already resolved; the others are resolved
+        (built-ins built) here, once, in the driver.
+    """
+
+    def __init__(self, scenario: Scenario, case, spec: SweepSpec, fmu_paths=None):
+        self.scenario, self.spec = scenario, spec
+        self.case = scenario.case(case)
+        self.fmu_paths = dict(fmu_paths or {})
+        for name in self.fmu_names():
+            if name not in self.fmu_paths:
+                self.fmu_paths[name] = resolve_fmu(name, scenario.base_dir)
+
+    def fmu_names(self) -> list[str]:
+        """Every FMU a sample may use."""
+        names = [self.fmu_of(c) for c in self.scenario.components]
+        for d in self.spec.components:
+            names += list(d.args)
+        return list(dict.fromkeys(names))
+
+    def fmu_of(self, comp: str, swaps: dict | None = None) -> str:
+        """FMU of ``comp`` under the sample's swaps, the case's, then the scenario's."""
+        return ((swaps or {}).get(comp) or self.case.components.get(comp)
+                or self.scenario.components[comp].fmu)
+
+    def paths(self, swaps: dict | None = None) -> dict:
+        """``{component: Path}`` of one sample."""
+        return {c: self.fmu_paths[self.fmu_of(c, swaps)] for c in self.scenario.components}
+
+    def variable(self, ref: str, swaps=None):
+        """``(model description, ModelVariable)`` of ``"comp.var"``."""
+        comp, var = split_ref(ref, "sweep: ")
+        if comp not in self.scenario.components:
+            raise ScenarioError(f"sweep: no component {comp!r}")
+        md = read_description(self.fmu_paths[self.fmu_of(comp, swaps)])
+        for v in md.modelVariables:
+            if v.name == var:
+                return md, v
+        from ..errors import did_you_mean
+        raise ScenarioError("sweep: " + did_you_mean(var, [v.name for v in md.modelVariables],
+                                                     f"variable of {comp}"))
+
+    def nominal(self, ref: str, swaps=None) -> tuple[float, str | None]:
+        """Value of ``"comp.var"`` before sampling, in the FMU's unit, and that unit.
+
+        The base case's override, else the component's table, else the FMU's start.
+        """
+        comp, var = split_ref(ref)
+        md, v = self.variable(ref, swaps)
+        unit = v.unit or (v.declaredType.unit if v.declaredType else None)
+        raw = self.case.parameters.get(ref, self.scenario.components[comp].parameters.get(var))
+        if raw is None:
+            if v.start is None:
+                raise ScenarioError(f"sweep: {ref} has no start value to scale or offset")
+            return float(v.start), unit
+        x, u = parse_quantity(raw)
+        try:
+            return UnitTable(md).convert(x, u, unit), unit
+        except UnitError as e:
+            raise UnitError(f"sweep: {ref}: {e}") from None
+
+    def noise_seeds(self, swaps=None) -> list[str]:
+        """``"comp.var"`` seeds drawn per sample (default: every ``seed`` parameter)."""
+        if self.spec.noise_seeds is not None:
+            return list(self.spec.noise_seeds)
+        out = []
+        for comp in self.scenario.components:
+            md = read_description(self.fmu_paths[self.fmu_of(comp, swaps)])
+            out += [f"{comp}.{v.name}" for v in md.modelVariables
+                    if v.name == "seed" and v.causality == "parameter" and v.type == "Integer"]
+        return out
+
+
+def _in_unit(value, unit, target):
+    """A drawn value (a number in ``unit`` or a chosen quantity string) in ``target``."""
+    if isinstance(value, str):
+        value, unit = parse_quantity(value)
+    return UnitTable().convert(float(value), unit, target)
+
+
+def _start_offset(ctx: SampleContext, values: dict, swaps: dict) -> dict:
+    so = ctx.spec.start_offset
+    conv = UnitTable()
+    r, d = (_in_unit(values[x.name], x.unit, "rad") for x in (so.radius, so.direction))
+    sat_az, u_az = ctx.nominal(f"{so.beacon}.sat_az", swaps)
+    sat_el, u_el = ctx.nominal(f"{so.beacon}.sat_el", swaps)
+    sat_az, sat_el = conv.convert(sat_az, u_az, "rad"), conv.convert(sat_el, u_el, "rad")
+    # small-angle offset on the sky: a radius r reads as r / cos(el) in azimuth
+    az = sat_az + r * math.cos(d) / math.cos(sat_el)
+    el = sat_el + r * math.sin(d)
+    return {f"{so.gimbal}.q0_az": _quantity(az, "rad"), f"{so.gimbal}.q0_el": _quantity(el, "rad"),
+            f"{so.controller}.ref_az": _quantity(az, "rad"),
+            f"{so.controller}.ref_el": _quantity(el, "rad")}
+
+
+def _parameter(ctx: SampleContext, d: Distribution, x, swaps: dict):
+    if d.mode == "absolute" or d.kind == "choice":
+        return _quantity(x, d.unit) if isinstance(x, float) else x
+    nominal, unit = ctx.nominal(d.name, swaps)
+    md, _ = ctx.variable(d.name, swaps)
+    try:
+        if d.mode == "offset":
+            return nominal + UnitTable(md).convert(x, d.unit, unit)
+        return nominal * (1.0 + UnitTable(md).convert(x, d.unit, None))  # "10 %" -> 0.1
+    except UnitError as e:
+        raise UnitError(f"sweep.parameters.{d.name!r} ({d.mode}): {e}") from None
+
+
+def draw(ctx: SampleContext, seed: int, index: int) -> Sample:
+    """Sample ``index`` of the sweep with root ``seed``."""
+    spec = ctx.spec
+    values = {d.name: _draw_one(d, rng_for(seed, index, d.name)) for d in spec.distributions()}
+    swaps = {d.name: values[d.name] for d in spec.components}
+    params = _start_offset(ctx, values, swaps) if spec.start_offset else {}
+    for d in spec.parameters:  # explicit parameters win over the start offset
+        params[d.name] = _parameter(ctx, d, values[d.name], swaps)
+    for ref in ctx.noise_seeds(swaps):
+        if ref not in params:
+            values[ref] = int(rng_for(seed, index, ref).integers(SEED_RANGE[0],
+                                                                 SEED_RANGE[1] + 1))
+            params[ref] = values[ref]
+    return Sample(index, values, params, swaps)
+
+
+def draw_all(ctx: SampleContext, seed: int, indices) -> list[Sample]:
+    """:func:`draw` for each index."""
+    return [draw(ctx, seed, i) for i in indices]
