@@ -221,6 +221,12 @@ def _report(p):
     return setup_parser(p)
 
 
+@command("sweep", "Monte Carlo sweep of a scenario's [sweep] table on Dask (cosim.sweep).")
+def _sweep(p):
+    from .sweep.cli import setup_parser
+    return setup_parser(p)
+
+
 # -- build -------------------------------------------------------------------------
 
 @command("build", "Build the built-in FMUs (fmus.build.build_all).")

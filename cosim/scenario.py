@@ -256,7 +256,8 @@ def parse_scenario(doc: dict, base_dir: Path | str = ".", source: Path | None = 
         On any structural problem, with the offending key named.
     """
     _check_keys(doc, {"name", "description", "metrics", "connections", "experiment",
-                      "components", "record", "cases"}, "")
+                      "components", "record", "cases",
+                      "sweep"}, "")  # [sweep]: read by cosim.sweep, ignored by runs
     name = str(doc.get("name", default_name))
     comps = {}
     raw_comps = _table(doc, "components", "")
