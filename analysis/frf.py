@@ -160,7 +160,7 @@ def frf_scenario(axis: str, omega_start: float, omega_stop: float, n_steps: int,
                  amplitude: float, cycles: int = 2, settle: float = 1.5,
                  op: OperatingPoint | None = None, step: float = 1e-3,
                  coulomb: bool = False, Kv=PAPER_KV, lam=PAPER_LAMBDA,
-                 fmus: dict | None = None) -> dict:
+                 fmus: dict | None = None, algorithm: str = "gauss-seidel") -> dict:
     """The scenario document (as TOML would parse) of a stepped-sine measurement.
 
     Parameters
@@ -179,6 +179,8 @@ def frf_scenario(axis: str, omega_start: float, omega_stop: float, n_steps: int,
         Keep the gimbal's Coulomb friction (default: ``fc = 0``, the sliding view).
     fmus : dict, optional
         ``{model name: .fmu path}`` to use instead of the built-in names.
+    algorithm : {"gauss-seidel", "jacobi"}
+        Master algorithm (Jacobi adds a step of loop delay).
     """
     op = op or OperatingPoint()
     fmus = fmus or {}
@@ -213,20 +215,27 @@ def frf_scenario(axis: str, omega_start: float, omega_stop: float, n_steps: int,
         "name": f"frf_{axis}",
         "description": f"Stepped-sine loop measurement, {axis} axis",
         "connections": conns,
-        "experiment": {"start": 0.0, "stop": n * step, "step": step},
+        "experiment": {"start": 0.0, "stop": n * step, "step": step, "algorithm": algorithm},
         "components": {
             "exc": {"fmu": fmus.get("Excitation", "Excitation"), "parameters": exc},
             "ctrl": {"fmu": fmus.get("NnController", "NnController"), "parameters": ctrl},
             "gimbal": {"fmu": fmus.get("SotmGimbal", "SotmGimbal"), "parameters": gimbal},
         },
         "record": {"variables": [f"exc.tau_{axis}", f"ctrl.tau_{axis}",
-                                 f"gimbal.dq_{axis}"]},
+                                 f"gimbal.dq_{axis}"], "interval": step},
     }
 
 
 def _loop_delay_steps(system) -> int:
-    """0 when the controller is evaluated before the plant within a step, else 1."""
-    order = list(system.order) if hasattr(system, "order") else []
+    """Whole steps of delay around the loop beyond the ZOH.
+
+    Gauss-Seidel with the controller before the plant: 0 (the plant steps with the
+    torque computed from the state at the start of the step). Plant first, or Jacobi
+    (every input from the start of the step, the torque then one step old): 1.
+    """
+    if system.experiment.algorithm == "jacobi":
+        return 1
+    order = list(system.order)
     names = [getattr(o, "name", o) for o in order]
     if "ctrl" in names and "gimbal" in names:
         return 0 if names.index("ctrl") < names.index("gimbal") else 1
@@ -236,7 +245,8 @@ def _loop_delay_steps(system) -> int:
 def measure_loop_frf(axis: str = "el", omega=None, amplitude: float = 0.5,
                      op: OperatingPoint | None = None, cycles: int = 2,
                      settle: float = 1.5, step: float = 1e-3, coulomb: bool = False,
-                     Kv=PAPER_KV, lam=PAPER_LAMBDA, fmus: dict | None = None) -> MeasuredFRF:
+                     Kv=PAPER_KV, lam=PAPER_LAMBDA, fmus: dict | None = None,
+                     algorithm: str = "gauss-seidel") -> MeasuredFRF:
     """Run the stepped sine through the master and estimate L, S, T of ``axis``.
 
     Parameters
@@ -251,7 +261,7 @@ def measure_loop_frf(axis: str = "el", omega=None, amplitude: float = 0.5,
 
     w0, w1, n = omega or (1.0, 30.0, 7)
     doc = frf_scenario(axis, w0, w1, n, amplitude, cycles, settle, op, step, coulomb,
-                       Kv, lam, fmus)
+                       Kv, lam, fmus, algorithm)
     system = bind(parse_scenario(doc), None)
     result = Master(system).run()
     if not result.ok:
@@ -259,6 +269,9 @@ def measure_loop_frf(axis: str = "el", omega=None, amplitude: float = 0.5,
     df = result.data
     t = df["time"].to_numpy()
     d = df[f"exc.tau_{axis}"].to_numpy()
+    if algorithm == "jacobi":
+        # the controller read the excitation at the start of its step: one sample old
+        d = np.concatenate([[0.0], d[:-1]])
     u = df[f"ctrl.tau_{axis}"].to_numpy()
     dq = df[f"gimbal.dq_{axis}"].to_numpy()
     om, t0s, t1s = schedule(w0, w1, n, cycles, settle)

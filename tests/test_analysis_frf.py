@@ -35,16 +35,21 @@ def fmu_paths(built_fmus, tmp_path_factory):
     return {k: str(v) for k, v in paths.items()}
 
 
-@pytest.mark.parametrize("axis", ["el", "az"])
-def test_measured_loop_matches_linear(fmu_paths, axis):
+@pytest.mark.parametrize("axis,algorithm", [("el", "gauss-seidel"), ("az", "gauss-seidel"),
+                                            ("el", "jacobi")])
+def test_measured_loop_matches_linear(fmu_paths, axis, algorithm):
     la = analyze_loops()
     loop = la.axes[["az", "cl", "el"].index(axis)]
     wc = loop.margins.crossover_rad_s
     m = measure_loop_frf(axis, omega=(0.1 * wc, 3 * wc, 4), amplitude=0.5, cycles=2,
-                         settle=1.5, fmus=fmu_paths)
+                         settle=1.5, fmus=fmu_paths, algorithm=algorithm)
+    assert m.delay_steps == (1 if algorithm == "jacobi" else 0)
     cmp = m.compare(loop.L)
     mag, phase = cmp.max_errors()
     assert mag < 0.5 and phase < 3.0, (cmp.mag_err_db, cmp.phase_err_deg)
+    # the sampling factor is what closes the gap at 3x crossover: w h (k + 1/2) rad
+    expected_lag = np.rad2deg(m.omega[-1] * m.h * (m.delay_steps + 0.5))
+    assert -cmp.phase_err_deg_continuous[-1] == pytest.approx(expected_lag, abs=0.3)
     # the measurement spans the loop: |L| from well above to well below 1
     Lm = np.abs(m.L.frdata[0, 0, :])
     assert Lm[0] > 5 and Lm[-1] < 0.5
