@@ -22,9 +22,8 @@ SAT_MARKER = (160.6, 40.7)
 def _runs(results_dir: Path):
     summary = json.loads((results_dir / "summary.json").read_text())
     for run in summary["runs"]:
-        metrics = run.get("metrics", run)
-        if run.get("file") and "controller" in metrics:
-            yield run["name"], metrics, results_dir / run["file"]
+        if run.get("file") and "controller" in run:
+            yield run["name"], run, results_dir / run["file"]
 
 
 def plot_paper_figures(results_dir, out_dir=None, sat=SAT_MARKER) -> list[Path]:

@@ -525,7 +525,7 @@ def _time_responses(ctx, results_dir) -> str:
     runs = json.loads(summary.read_text()).get("runs", [])
     keys = ("controller", "disturbance", "initial_error_deg", "t_acquire_s",
             "final_error_deg", "max_error_after_acquire_deg", "peak_torque_Nm")
-    rows = [(r["name"], r.get("status"), *(r.get("metrics", {}).get(k) for k in keys))
+    rows = [(r["name"], r.get("status"), *(r.get(k) for k in keys))
             for r in runs]
     with tempfile.TemporaryDirectory(prefix="report-figs-") as tmp:
         figs = "".join(_png_file(p) for p in plot_paper_figures(folder, tmp))

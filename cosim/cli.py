@@ -82,32 +82,47 @@ class _Bar:
 
 
 def _do_run(args) -> int:
-    from .runner import as_scenario, run_scenario
+    from .runner import as_scenario, postprocess, run_scenario
     sc = as_scenario(args.scenario, args.stop_time, args.step, args.algorithm)
     out = Path(args.out) if args.out else Path("results") / sc.name
     results = run_scenario(sc, args.case, out, args.format,
                            progress_factory=lambda name, total: _Bar(name, total,
-                                                                     args.no_progress))
-    _table(results, out)
+                                                                     args.no_progress),
+                           run_postprocess=False)
+    _table(results, out, sc.table)
+    for path in postprocess(sc, out):
+        print(f"wrote {path}")
     failed = [r for r in results if not r.ok]
     for r in failed:
         _err(f"case {r.name}: {r.error} (partial results in {out})")
     return 3 if failed else 0
 
 
-def _table(results, out: Path):
-    rows = [("case", "status", "steps", "wall [s]", "metrics")]
-    for r in results:
-        shown = ", ".join(f"{k}={_fmt(v)}" for k, v in list(r.metrics.items())[:4])
-        rows.append((r.name, r.status, str(r.steps), f"{r.wall_s:.3f}", shown))
-    widths = [max(len(row[i]) for row in rows) for i in range(4)]
+def _table(results, out: Path, columns=()):
+    """One line per run; the scenario's ``table`` metrics as columns, else a few
+    metrics as ``key=value``."""
+    head = ["case", "status", "steps", "wall [s]"]
+    if columns:
+        rows = [head + list(columns)]
+        rows += [[r.name, r.status, str(r.steps), f"{r.wall_s:.3f}",
+                  *(_fmt(r.metrics.get(c)) for c in columns)] for r in results]
+    else:
+        rows = [head + ["metrics"]]
+        rows += [[r.name, r.status, str(r.steps), f"{r.wall_s:.3f}",
+                  ", ".join(f"{k}={_fmt(v)}" for k, v in list(r.metrics.items())[:4])]
+                 for r in results]
+    n = len(rows[0]) if columns else 4  # free-text metrics column is not padded
+    widths = [max(len(row[i]) for row in rows) for i in range(n)]
     for row in rows:
-        print("  ".join(c.ljust(w) for c, w in zip(row, widths)) + "  " + row[4])
+        print("  ".join(c.ljust(w) for c, w in zip(row[:n], widths)) + "  "
+              + "  ".join(row[n:]))
     print(f"results: {out}")
 
 
 def _fmt(v):
-    return f"{v:.6g}" if isinstance(v, float) else str(v)
+    if v is None:
+        return "-"
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
 
 
 # -- validate ----------------------------------------------------------------------

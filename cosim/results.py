@@ -98,14 +98,21 @@ def write_run(result, out_dir, fmt: str = "parquet") -> Path:
 
 
 def write_summary(results, out_dir, scenario: str, files=None) -> Path:
-    """Write ``summary.json``: one entry per run (name, steps, wall_s, status, error,
-    file, metrics)."""
+    """Write ``summary.json``: ``{"scenario", "runs": [entry, ...]}``.
+
+    Each entry holds the run's name, status, steps, wall_s, error, file and, at the
+    same level, its metrics (``{"name": ..., "t_acquire_s": ...}``), so that a run is
+    one flat record. A metric named like one of those fields is kept as
+    ``"metric.<name>"``.
+    """
     runs = []
     for i, r in enumerate(results):
         entry = {"name": r.name, "status": r.status, "steps": r.steps,
-                 "wall_s": r.wall_s, "error": r.error, "metrics": r.metrics}
+                 "wall_s": r.wall_s, "error": r.error}
         if files:
             entry["file"] = Path(files[i]).name
+        for k, v in r.metrics.items():
+            entry[f"metric.{k}" if k in entry else k] = v
         runs.append(entry)
     path = Path(out_dir) / "summary.json"
     with atomic_write(path, "w") as f:

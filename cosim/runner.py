@@ -15,6 +15,7 @@ from pathlib import Path
 from .master import Master, RunResult
 from .metrics import evaluate, get
 from .results import write_run, write_summary
+from .errors import ScenarioError
 from .scenario import Scenario, find_scenario, load_scenario
 from .system import bind
 
@@ -58,8 +59,10 @@ def simulate(scenario, case: str | None = None, progress=None, stop=None, step=N
 
 
 def run_scenario(scenario, cases=None, out=None, fmt: str = "parquet", stop=None,
-                 step=None, algorithm=None, progress_factory=None) -> list[RunResult]:
-    """Run cases of a scenario, write ``<out>/<case>.<fmt>`` and ``<out>/summary.json``.
+                 step=None, algorithm=None, progress_factory=None,
+                 run_postprocess: bool = True) -> list[RunResult]:
+    """Run cases of a scenario, write ``<out>/<case>.<fmt>`` and ``<out>/summary.json``,
+    then the scenario's postprocess hooks (plots) on ``out``.
 
     Every case is bound (and so checked) before the first one runs.
 
@@ -76,6 +79,8 @@ def run_scenario(scenario, cases=None, out=None, fmt: str = "parquet", stop=None
     progress_factory : callable, optional
         ``progress_factory(case_name, total_steps)`` returning a context manager
         with ``update(done, total)``; the CLI passes a tqdm bar.
+    run_postprocess : bool
+        Call the scenario's postprocess hooks after the runs (when ``out`` is set).
 
     Returns
     -------
@@ -83,7 +88,9 @@ def run_scenario(scenario, cases=None, out=None, fmt: str = "parquet", stop=None
     """
     sc = as_scenario(scenario, stop, step, algorithm)
     for m in sc.metrics:
-        get(m)  # unknown metric names fail before any run
+        get(m)  # unknown metric names and hooks fail before any run
+    for hook in sc.postprocess:
+        postprocess_hook(hook)
     chosen = [sc.case(c) for c in cases] if cases else sc.cases
     systems = [bind(sc, c.name) for c in chosen]
     results, files = [], []
@@ -99,7 +106,36 @@ def run_scenario(scenario, cases=None, out=None, fmt: str = "parquet", stop=None
         if out is not None:
             files.append(write_run(r, out, fmt))
             write_summary(results, out, sc.name, files)  # rewritten after every run
+    if out is not None and run_postprocess:
+        postprocess(sc, out)
     return results
+
+
+def postprocess_hook(hook: str):
+    """The function a scenario's ``"module:function"`` postprocess entry names."""
+    import importlib
+    mod, _, attr = hook.partition(":")
+    try:
+        return getattr(importlib.import_module(mod), attr)
+    except (ImportError, AttributeError) as e:
+        raise ScenarioError(f"postprocess {hook!r}: {e}") from None
+
+
+def postprocess(sc: Scenario, out) -> list[Path]:
+    """Run every postprocess hook of ``sc`` on the results folder ``out``.
+
+    Returns the paths they wrote. A hook that fails prints a warning on stderr and
+    the others still run: the results themselves are already written.
+    """
+    import sys
+    written = []
+    for hook in sc.postprocess:
+        try:
+            written += [Path(p) for p in (postprocess_hook(hook)(Path(out)) or [])]
+        except Exception as e:  # noqa: BLE001 - results are safe; say what failed
+            print(f"cosim: warning: postprocess {hook} failed: {type(e).__name__}: {e}",
+                  file=sys.stderr)
+    return written
 
 
 def default_out(scenario) -> Path:

@@ -147,6 +147,11 @@ class Scenario:
     description: str = ""
     base_dir: Path = field(default_factory=Path.cwd)
     source: Path | None = None
+    #: metric names shown as columns of the table ``cosim run`` prints (default: a few)
+    table: list = field(default_factory=list)
+    #: ``"module:function"`` hooks called as ``function(results_dir) -> [paths]``
+    #: after ``cosim run`` has written the results (plots, reports)
+    postprocess: list = field(default_factory=list)
 
     def case(self, name: str | None = None) -> Case:
         """The case called ``name`` (None: the first)."""
@@ -256,7 +261,7 @@ def parse_scenario(doc: dict, base_dir: Path | str = ".", source: Path | None = 
         On any structural problem, with the offending key named.
     """
     _check_keys(doc, {"name", "description", "metrics", "connections", "experiment",
-                      "components", "record", "cases",
+                      "components", "record", "cases", "table", "postprocess",
                       "sweep"}, "")  # [sweep]: read by cosim.sweep, ignored by runs
     name = str(doc.get("name", default_name))
     comps = {}
@@ -322,11 +327,17 @@ def parse_scenario(doc: dict, base_dir: Path | str = ".", source: Path | None = 
         raise ScenarioError(f"{name}: case names must be unique, got {names}")
     if not cases:
         cases = [Case("default")]
-    metrics = doc.get("metrics", [])
-    if not isinstance(metrics, list) or not all(isinstance(m, str) for m in metrics):
-        raise ScenarioError(f"{name}: metrics must be an array of names")
-    return Scenario(name, comps, conns, experiment, record, interval, cases, metrics,
-                    str(doc.get("description", "")), Path(base_dir), source)
+    lists = {}
+    for key in ("metrics", "table", "postprocess"):
+        lists[key] = doc.get(key, [])
+        if not isinstance(lists[key], list) or not all(isinstance(m, str) for m in lists[key]):
+            raise ScenarioError(f"{name}: {key} must be an array of strings")
+    for hook in lists["postprocess"]:
+        if ":" not in hook:
+            raise ScenarioError(f"{name}: postprocess entry {hook!r} must be 'module:function'")
+    return Scenario(name, comps, conns, experiment, record, interval, cases, lists["metrics"],
+                    str(doc.get("description", "")), Path(base_dir), source,
+                    lists["table"], lists["postprocess"])
 
 
 def find_scenario(name=None) -> Path:

@@ -205,13 +205,14 @@ def test_atomic_write_leaves_the_old_file_on_failure(tmp_path):
 
 def test_summary(tmp_path):
     r1, r2 = result("a"), result("b", "failed")
-    r1.metrics = {"x": 1.5}
+    r1.metrics = {"x": 1.5, "name": "clash"}
     path = write_summary([r1, r2], tmp_path, "scen", ["a.parquet", "b.parquet"])
     s = json.loads(path.read_text())
     assert s["scenario"] == "scen"
     assert [(r["name"], r["status"], r["steps"], r["file"]) for r in s["runs"]] == \
         [("a", "ok", 2, "a.parquet"), ("b", "failed", 2, "b.parquet")]
-    assert s["runs"][0]["metrics"] == {"x": 1.5} and s["runs"][1]["error"] == "boom"
+    assert s["runs"][0]["x"] == 1.5 and s["runs"][1]["error"] == "boom"
+    assert s["runs"][0]["metric.name"] == "clash"  # a metric never hides a run field
 
 
 # -- metrics -------------------------------------------------------------------------

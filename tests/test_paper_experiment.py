@@ -60,7 +60,16 @@ def test_nn_controller_meets_the_paper_targets(paper, case):
     assert m["t_acquire_s"] is not None and m["t_acquire_s"] <= 4.0, m
     assert m["final_error_deg"] <= 0.05, m
     assert m["max_error_after_acquire_deg"] < 0.2
-    assert m["peak_torque_Nm"] <= TAU_MAX
+    assert m["peak_torque_Nm"] < TAU_MAX  # never in the limit (the literal one is)
+
+
+def test_nn_torque_settles_without_chatter(paper):
+    """After the start transient (plant at rest on a moving vehicle) the torques stay
+    a fraction of the actuator limit: no sampled-loop chatter (see kd_max)."""
+    for name, r in nn_runs(paper[0]).items():
+        late = r.data[r.data["time"] > 0.1]
+        tau = late[["controller.tau_az", "controller.tau_cl", "controller.tau_el"]]
+        assert tau.abs().to_numpy().max() < 0.25 * TAU_MAX, name
 
 
 def test_nn_weights_stay_bounded(paper):
@@ -121,3 +130,11 @@ def test_transmission_muted_within_100_ms_of_exceeding_half_a_degree(paper, lite
                 start = None
         assert tx[0] == 0, name  # every start is off the peak: muted
     assert checked > 100  # the literal runs spend seconds above 0.5 deg
+
+
+def test_figures_3_to_6_written_for_each_controller(paper):
+    _, out = paper
+    for controller in ("NnController", "PdStepTrack"):
+        png = out / f"{controller}_figs3-6.png"
+        assert png.stat().st_size > 50_000  # four panels of curves, not an empty canvas
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
