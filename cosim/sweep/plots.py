@@ -65,7 +65,8 @@ def _pointing(plt, table, spec, path):
     ax.set(xlabel="pointing error after acquisition [deg]", ylabel="fraction of time",
            title="Pointing error after acquisition (dots: p50, p95, p99)", xlim=(0, 0.3))
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:  # nothing acquired: no curve
+        ax.legend(fontsize=8)
     return _save(fig, path)
 
 

@@ -147,8 +147,11 @@ def make_client(workers: int | None = None, scheduler: str | None = None):
             return Client(scheduler, timeout="20s")
         except OSError as e:
             raise ScenarioError(f"cannot reach the Dask scheduler {scheduler}: {e}") from None
+    # no dashboard; the scheduler's health/metrics HTTP server on a free loopback port
+    # (its default 8787 clashes with any other cluster on the host)
     cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                            processes=True, dashboard_address=None,
+                           scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
                            silence_logs=logging.ERROR)
     return Client(cluster)
 
@@ -282,5 +285,6 @@ def _write_summary(summary, out: Path) -> Path:
     import json
 
     from .store import atomic_write
-    text = json.dumps(summary.to_dict(orient="records"), indent=2, default=str)
+    clean = summary.astype(object).where(summary.notna(), None)  # NaN is not JSON
+    text = json.dumps(clean.to_dict(orient="records"), indent=2, default=str)
     return atomic_write(Path(out) / "summary.json", lambda p: Path(p).write_text(text))

@@ -3,7 +3,7 @@
 Samples are grouped by their sampled FMU choices (``fmu.<component>`` columns,
 e.g. the controller), with an ``all`` row when there is more than one group.
 Pointing-error percentiles pool every recorded sample after acquisition of every
-run of the group (from the per-run histograms, 0.002 deg resolution).
+run of the group (from the per-run histograms: bin centres, +-0.001 deg).
 """
 
 from __future__ import annotations
@@ -60,8 +60,8 @@ def pooled_percentiles(table: pd.DataFrame, q=(50, 95, 99)) -> list:
     if total.sum() == 0:
         return [None] * len(q)
     cum = np.cumsum(total) / total.sum()
-    upper = HIST_EDGES_DEG[1:]
-    return [float(upper[np.searchsorted(cum, p / 100.0)]) for p in q]
+    centres = 0.5 * (HIST_EDGES_DEG[1:] + HIST_EDGES_DEG[:-1])  # within half a bin
+    return [float(centres[np.searchsorted(cum, p / 100.0)]) for p in q]
 
 
 def _col(table, name):
