@@ -168,7 +168,8 @@ def run_sweep(scenario, samples: int | None = None, seed: int | None = None,
               workers: int | None = None, scheduler: str | None = None, out=None,
               resume: bool = False, case: str | None = None, stop: float | None = None,
               spec: SweepSpec | None = None, client=None, progress: bool = True,
-              indices=None, on_result=None, retries: int = DEFAULT_RETRIES) -> SweepResult:
+              indices=None, on_result=None, retries: int = DEFAULT_RETRIES,
+              plots: bool = True) -> SweepResult:
     """Run a Monte Carlo sweep; write parts, ``samples.parquet``, statistics and plots.
 
     Parameters
@@ -202,6 +203,8 @@ def run_sweep(scenario, samples: int | None = None, seed: int | None = None,
         ``on_result(row)`` after each row is written.
     retries : int
         Dask retries of a task that raised unexpectedly.
+    plots : bool
+        Write the PNG plots into ``out``.
 
     Returns
     -------
@@ -275,8 +278,9 @@ def run_sweep(scenario, samples: int | None = None, seed: int | None = None,
         table = pd.DataFrame(rows).sort_values("sample", ignore_index=True)
     summary = summarize(table, spec)
     if store:
-        from .plots import write_plots
         files.append(_write_summary(summary, store.out))
+    if store and plots:
+        from .plots import write_plots
         files += write_plots(table, spec, store.out)
     return SweepResult(table, summary, store.out if store else None, todo, files)
 
