@@ -69,6 +69,15 @@ The sweep compares that decision with the true error ``beacon.pointing_error``
 ``tx_enable`` was 0 within 100 ms of its start, and the time transmitting above
 0.2 deg.
 
+On a real cluster: ``dask scheduler`` on one host, ``dask worker tcp://HOST:8786
+--nworkers K --nthreads 1`` on each worker host (same Python environment with this
+package installed), then ``cosim sweep SCENARIO --scheduler tcp://HOST:8786``. The
+driver builds the FMUs and sends their paths; a worker that does not see those
+files (no shared filesystem) builds its own built-ins once (``fmus.build``, needs a
+C compiler; or run ``cosim build`` on each host beforehand, or point
+``SOTM_COSIM_FMU_DIR`` at a shared folder). FMUs given by path must exist at the
+same path on every worker. Results are written by the driver only.
+
 Modules: :mod:`~cosim.sweep.spec` (the table), :mod:`~cosim.sweep.sampling`,
 :mod:`~cosim.sweep.runner` (Dask), :mod:`~cosim.sweep.store` (Parquet parts,
 resume), :mod:`~cosim.sweep.compliance`, :mod:`~cosim.sweep.stats`,

@@ -96,6 +96,19 @@ def _failed(task: SampleTask, error: str) -> dict:
     return row
 
 
+_RESOLVED: dict = {}  # per worker process: FMUs it had to resolve (build) itself
+
+
+def _worker_path(path: str, fmu: str, base_dir) -> Path:
+    """The driver's FMU file if this host has it, else this host's own (built once)."""
+    if Path(path).is_file():
+        return Path(path)
+    if (fmu, str(base_dir)) not in _RESOLVED:
+        from ..system import resolve_fmu
+        _RESOLVED[(fmu, str(base_dir))] = resolve_fmu(fmu, base_dir)
+    return _RESOLVED[(fmu, str(base_dir))]
+
+
 def run_sample(task: SampleTask) -> dict:
     """Run one sample (on a worker); returns its result row.
 
@@ -107,7 +120,7 @@ def run_sample(task: SampleTask) -> dict:
     """
     from ..master import Master
     from ..metrics import evaluate
-    from ..system import bind, resolve_fmu
+    from ..system import bind
     from .compliance import run_metrics
     sc, s = task.scenario, task.sample
     base = sc.case(task.case)
@@ -116,8 +129,7 @@ def run_sample(task: SampleTask) -> dict:
     sc = replace(sc, cases=[case])
     row = _base_row(task)
     try:
-        paths = {c: Path(p) if Path(p).is_file() else resolve_fmu(task.fmus[c], sc.base_dir)
-                 for c, p in task.paths.items()}
+        paths = {c: _worker_path(p, task.fmus[c], sc.base_dir) for c, p in task.paths.items()}
         result = Master(bind(sc, case.name, paths)).run()
     except CosimError as e:
         row["error"] = " ".join(str(e).split())
