@@ -33,7 +33,7 @@ from .linearize import JOINTS, OperatingPoint
 from .loops import PAPER_KV, PAPER_LAMBDA
 
 __all__ = ["fourier_coefficient", "MeasuredFRF", "frf_scenario", "measure_loop_frf",
-           "FrfComparison"]
+           "FrfComparison", "measure_base_motion"]
 
 
 def fourier_coefficient(t, x, omega: float, t0: float, t1: float) -> complex:
@@ -156,6 +156,42 @@ class MeasuredFRF:
         return fig
 
 
+def _pd_loop(op, Kv, lam, coulomb, fmus, trim_feedforward=False):
+    """Components and wiring of the PD loop: ``ctrl`` (NnController, PD part only)
+    around ``gimbal`` (SotmGimbal at ``op``), as scenario-document entries.
+
+    The trim torque (gravity on the imbalance) comes either from a reference offset
+    by the PD's static error (``tau_ext`` stays free for an excitation) or, with
+    ``trim_feedforward``, as a constant ``tau_ext`` with the reference exactly at
+    ``op`` (needed when the reference's dependence on the look direction matters).
+    """
+    from models import kinematics as kin
+
+    from .linearize import linearize
+    Kv3 = np.broadcast_to(np.asarray(Kv, float), 3)
+    lam3 = np.broadcast_to(np.asarray(lam, float), 3)
+    gimbal = {"q0_az": float(op.q[0]), "q0_cl": float(op.q[1]), "q0_el": float(op.q[2]),
+              **{k: float(v) for k, v in op.parameters.items()}}
+    if not coulomb:
+        gimbal.update(fc_az=0.0, fc_cl=0.0, fc_el=0.0)
+    # reference offset by the PD's static error against the trim torque (gravity on
+    # the imbalance), so that the loop settles at op.q itself and no start transient
+    # of that size rides on a small excitation
+    tau0 = linearize(op).tau0
+    q_ref = np.asarray(op.q, float) + (0.0 if trim_feedforward else tau0 / (Kv3 * lam3))
+    az, el = kin.direction_az_el(kin.boresight_ned(q_ref, (0.0, 0.0, 0.0)))
+    ctrl = {"ref_az": float(az), "ref_el": float(el), "adapt": 0, "rf_enable": 0, "Kz": 0.0,
+            **{f"kv_{j}": float(Kv3[i]) for i, j in enumerate(JOINTS)},
+            **{f"lambda_{j}": float(lam3[i]) for i, j in enumerate(JOINTS)}}
+    comps = {"ctrl": {"fmu": fmus.get("NnController", "NnController"), "parameters": ctrl,
+                      "start": ({f"tau_ext_{j}": float(tau0[i]) for i, j in enumerate(JOINTS)}
+                                if trim_feedforward else {})},
+             "gimbal": {"fmu": fmus.get("SotmGimbal", "SotmGimbal"), "parameters": gimbal}}
+    conns = [f"gimbal.{v}_{j} -> ctrl.{v}_{j}" for v in ("q", "dq") for j in JOINTS]
+    conns += [f"ctrl.tau_{j} -> gimbal.tau_{j}" for j in JOINTS]
+    return comps, conns, (float(az), float(el))
+
+
 def frf_scenario(axis: str, omega_start: float, omega_stop: float, n_steps: int,
                  amplitude: float, cycles: int = 2, settle: float = 1.5,
                  op: OperatingPoint | None = None, step: float = 1e-3,
@@ -188,42 +224,71 @@ def frf_scenario(axis: str, omega_start: float, omega_stop: float, n_steps: int,
         raise ValueError(f"axis must be one of {JOINTS}")
     _, _, stop = schedule(omega_start, omega_stop, n_steps, cycles, settle)
     n = int(np.ceil(stop[-1] / step))
-    Kv3, lam3 = np.broadcast_to(Kv, 3), np.broadcast_to(lam, 3)
-    gimbal = {"q0_az": float(op.q[0]), "q0_cl": float(op.q[1]), "q0_el": float(op.q[2]),
-              **{k: float(v) for k, v in op.parameters.items()}}
-    if not coulomb:
-        gimbal.update(fc_az=0.0, fc_cl=0.0, fc_el=0.0)
-    from models import kinematics as kin
-
-    from .linearize import linearize
-    # reference offset by the PD's static error against the trim torque (gravity on
-    # the imbalance), so that the loop settles at op.q itself and no start transient
-    # of that size rides on a small excitation
-    tau0 = linearize(op).tau0
-    q_ref = np.asarray(op.q, float) + tau0 / (np.asarray(Kv3, float) * np.asarray(lam3, float))
-    az, el = kin.direction_az_el(kin.boresight_ned(q_ref, op.attitude))
-    ctrl = {"ref_az": float(az), "ref_el": float(el), "adapt": 0, "rf_enable": 0, "Kz": 0.0,
-            **{f"kv_{j}": float(Kv3[i]) for i, j in enumerate(JOINTS)},
-            **{f"lambda_{j}": float(lam3[i]) for i, j in enumerate(JOINTS)}}
+    comps, conns, _ = _pd_loop(op, Kv, lam, coulomb, fmus)
     exc = {"mode": 1, "omega_start": omega_start, "omega_stop": omega_stop,
            "n_steps": n_steps, "cycles": cycles, "settle": settle,
            **{f"amplitude_{j}": (amplitude if j == axis else 0.0) for j in JOINTS}}
-    conns = [f"gimbal.{v}_{j} -> ctrl.{v}_{j}" for v in ("q", "dq") for j in JOINTS]
-    conns += [f"ctrl.tau_{j} -> gimbal.tau_{j}" for j in JOINTS]
     conns += [f"exc.tau_{j} -> ctrl.tau_ext_{j}" for j in JOINTS]
     return {
         "name": f"frf_{axis}",
         "description": f"Stepped-sine loop measurement, {axis} axis",
         "connections": conns,
         "experiment": {"start": 0.0, "stop": n * step, "step": step, "algorithm": algorithm},
-        "components": {
-            "exc": {"fmu": fmus.get("Excitation", "Excitation"), "parameters": exc},
-            "ctrl": {"fmu": fmus.get("NnController", "NnController"), "parameters": ctrl},
-            "gimbal": {"fmu": fmus.get("SotmGimbal", "SotmGimbal"), "parameters": gimbal},
-        },
+        "components": {"exc": {"fmu": fmus.get("Excitation", "Excitation"),
+                               "parameters": exc}, **comps},
         "record": {"variables": [f"exc.tau_{axis}", f"ctrl.tau_{axis}",
                                  f"gimbal.dq_{axis}"], "interval": step},
     }
+
+
+def measure_base_motion(euler: str = "roll", amplitude_deg: float = 6.0,
+                        omega: float = 0.63, op: OperatingPoint | None = None,
+                        settle: float = 3.0, cycles: int = 1, step: float = 1e-3,
+                        coulomb: bool = False, Kv=PAPER_KV, lam=PAPER_LAMBDA,
+                        fmus: dict | None = None) -> float:
+    """Peak pointing error [rad] under a sinusoidal vehicle rotation, in co-simulation.
+
+    ``BaseMotion`` rotates the vehicle about one Euler angle; the controller's
+    reference follows it through the inverse kinematics (its IMU inputs are
+    connected); ``RfBeacon`` at the look direction measures the pointing error. The
+    peak over the last ``cycles`` whole periods after ``settle`` is returned, to be
+    compared with :class:`analysis.rejection.Rejection`'s prediction.
+    """
+    from cosim.master import Master
+    from cosim.scenario import parse_scenario
+    from cosim.system import bind
+
+    op = op or OperatingPoint()
+    fmus = fmus or {}
+    if op.attitude != (0.0, 0.0, 0.0) or op.w != (0.0, 0.0, 0.0):
+        raise ValueError("the measurement starts from a level vehicle at rest")
+    comps, conns, (az, el) = _pd_loop(op, Kv, lam, coulomb, fmus, trim_feedforward=True)
+    period = 2 * np.pi / omega
+    n = int(np.ceil((np.ceil(settle / period) + cycles) * period / step))
+    base = {f"{e}_amplitude": 0.0 for e in ("roll", "pitch", "yaw")}
+    base.update({f"{euler}_amplitude": float(np.deg2rad(amplitude_deg)),
+                 f"{euler}_frequency": float(omega)})
+    # the beacon at the direction the loop settles to: its error is the base motion's
+    from models import kinematics as kin
+    sat_az, sat_el = (float(v) for v in kin.direction_az_el(kin.boresight_ned(
+        np.asarray(op.q, float), (0.0, 0.0, 0.0))))
+    doc = {
+        "name": f"base_motion_{euler}",
+        "connections": conns + ["base.* -> gimbal.*", "base.* -> ctrl.*",
+                                *(f"gimbal.los_{c} -> beacon.los_{c}" for c in "ned")],
+        "experiment": {"start": 0.0, "stop": n * step, "step": step},
+        "components": {**comps,
+                       "base": {"fmu": fmus.get("BaseMotion", "BaseMotion"), "parameters": base},
+                       "beacon": {"fmu": fmus.get("RfBeacon", "RfBeacon"),
+                                  "parameters": {"sat_az": sat_az, "sat_el": sat_el}}},
+        "record": {"variables": ["beacon.pointing_error"], "interval": step},
+    }
+    result = Master(bind(parse_scenario(doc), None)).run()
+    if not result.ok:
+        raise RuntimeError(f"base-motion run failed: {result.error}")
+    t = result.data["time"].to_numpy()
+    e = result.data["beacon.pointing_error"].to_numpy()
+    return float(np.max(e[t >= t[-1] - cycles * period]))
 
 
 def _loop_delay_steps(system) -> int:

@@ -13,8 +13,8 @@ The linearised closed loop at an operating point, for a small vehicle rotation
   reference is held (joints kept fixed in the vehicle: the boresight moves with it);
 * the pointing error is the boresight's deviation,
   ``delta los = J_los_q delta q + J_los_att delta e`` (perpendicular to the
-  boresight to first order), its size the complex 2-norm (the amplitude when the
-  error moves along one line, an upper bound otherwise).
+  boresight to first order); over a cycle it traces an ellipse, and its size is the
+  peak, the ellipse's semi-major axis ``sigma_max([Re v, Im v])``.
 
 Rejection is given two ways: per vehicle body rate (``wx``, ``wy``, ``wz``) as
 ``|pointing error| / |rate|`` [rad per rad/s = s, in dB re 1 s], and as the fraction
@@ -35,7 +35,8 @@ from models import kinematics as kin
 from .linearize import LinearPlant, OperatingPoint, linearize
 from .loops import PAPER_KV, PAPER_LAMBDA
 
-__all__ = ["PAPER_DISTURBANCE", "PAPER_FREQUENCIES", "Rejection", "base_motion_rejection"]
+__all__ = ["PAPER_DISTURBANCE", "PAPER_FREQUENCIES", "Rejection", "base_motion_rejection",
+           "peak_amplitude"]
 
 #: The paper's q_N = [6 sin(0.63 t), 5 sin(0.75 t), 3 sin(0.63 t)] deg as (roll, pitch, yaw):
 #: (amplitude [deg], frequency [rad/s]) per Euler angle.
@@ -43,6 +44,12 @@ PAPER_DISTURBANCE = {"roll": (6.0, 0.63), "pitch": (5.0, 0.75), "yaw": (3.0, 0.6
 PAPER_FREQUENCIES = (0.63, 0.75)
 _RATES = ("wx", "wy", "wz")
 _EULER = ("roll", "pitch", "yaw")
+
+
+def peak_amplitude(v) -> float:
+    """Largest length of ``Re(v exp(j w t))`` over a cycle (semi-major axis of its ellipse)."""
+    v = np.asarray(v, complex)
+    return float(np.linalg.svd(np.column_stack([v.real, v.imag]), compute_uv=False)[0])
 
 
 @lru_cache(maxsize=None)
@@ -106,7 +113,7 @@ class Rejection:
         for w in sorted({f for _, f in PAPER_DISTURBANCE.values()}):
             att = np.array([np.deg2rad(a) if f == w else 0.0
                             for a, f in PAPER_DISTURBANCE.values()])
-            out[w] = float(np.rad2deg(np.linalg.norm(self._error(att, w))))
+            out[w] = float(np.rad2deg(peak_amplitude(self._error(att, w))))
         return out
 
     def plot(self, fig=None):
@@ -174,9 +181,9 @@ def base_motion_rejection(op: OperatingPoint | None = None, friction: str = "sli
     def response(kind, axis, w):
         if kind == "rate":
             att = Einv[:, _RATES.index(axis)] / (1j * w)  # unit body rate
-            return np.linalg.norm(error(att, w))
+            return peak_amplitude(error(att, w))
         att = np.eye(3)[_EULER.index(axis)]
-        return np.linalg.norm(error(att, w))
+        return peak_amplitude(error(att, w))
 
     return Rejection(omega=omega,
                      rate_gain={a: np.array([response("rate", a, w) for w in omega])

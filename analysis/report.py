@@ -379,6 +379,7 @@ def build_report(scenario=None, results_dir=None, measure: bool = True,
              "reference following the vehicle): "
              + ", ".join(f"{v:.4f} deg at {w:g} rad/s" for w, v in paper.items())
              + f"; the peak is at most {sum(paper.values()):.4f} deg.")
+        + (_base_motion_measurement(ctx, rej, fmus) if measure else "")
         + _png(rej.plot()) + _png(held.plot()))
 
     el = workspace_sweep("el", base=ctx.op, Kv=ctx.Kv, lam=ctx.lam)
@@ -455,6 +456,31 @@ def _coulomb_measurement(ctx, loops, fmus, amplitudes=(0.002, 0.5, 5.0)) -> str:
             + _table(("amplitude [N.m]", "peak joint speed [rad/s]", "sliding: mag [dB]",
                       "sliding: phase [deg]", "sticking: mag [dB]", "sticking: phase [deg]"),
                      rows))
+
+
+def _base_motion_measurement(ctx, rej, fmus) -> str:
+    """The paper's q_N components one at a time in co-simulation, against the prediction."""
+    import numpy as np
+
+    from analysis.frf import measure_base_motion
+    from analysis.rejection import PAPER_DISTURBANCE, peak_amplitude
+    h = ctx.step
+    rows = []
+    for k, (euler, (amp, w)) in enumerate(PAPER_DISTURBANCE.items()):
+        pred = peak_amplitude(rej._error(np.deg2rad(amp) * np.eye(3)[k], w))
+        m = [measure_base_motion(euler, amp, w, op=ctx.op, step=hh, Kv=ctx.Kv, lam=ctx.lam,
+                                 fmus=fmus) for hh in (h, h / 4)]
+        richardson = m[1] + (m[1] - m[0]) / 3  # the error is first order in h
+        rows.append((f"{euler} {amp:g} deg @ {w:g} rad/s", *np.rad2deg([pred, m[0], m[1],
+                                                                         richardson])))
+    return (_p("Measured in co-simulation (BaseMotion -> SotmGimbal with fc = 0 and the "
+               "controller's IMU inputs; NnController PD part only, trim torque as a "
+               "constant tau_ext; RfBeacon at the operating direction), peak pointing "
+               "error over a whole period after settling. The error is a residual ~40 dB "
+               "below the vehicle motion, so the master's sampling shows at first order "
+               "in the step: the run is repeated at h/4 and extrapolated to h -> 0.")
+            + _table(("motion", "linear [deg]", f"measured, h = {h:g} s [deg]",
+                      "measured, h/4 [deg]", "extrapolated h -> 0 [deg]"), rows))
 
 
 def _controller_section(ctx, la) -> str:

@@ -98,3 +98,19 @@ def test_sticking_view_matches_micro_motion_with_coulomb_on(fmu_paths):
     # and the sliding view is far off there: the two views are really different
     mag_s, _ = m.compare(slide.L).max_errors()
     assert mag_s > 5.0
+
+
+@pytest.mark.parametrize("euler,omega", [("roll", 0.63), ("pitch", 0.75), ("yaw", 0.63)])
+def test_base_motion_rejection_matches_cosimulation(fmu_paths, euler, omega):
+    # the pointing error is a residual ~40 dB below the vehicle motion, so the
+    # master's sampling shows at first order in h: two steps, Richardson to h -> 0
+    from analysis.frf import measure_base_motion
+    from analysis.linearize import OperatingPoint
+    from analysis.rejection import base_motion_rejection, peak_amplitude
+    op = OperatingPoint(q=(np.deg2rad(160.6), 0.0, np.deg2rad(40.7)))
+    att = np.deg2rad(1.0) * np.eye(3)[["roll", "pitch", "yaw"].index(euler)]
+    predicted = peak_amplitude(base_motion_rejection(op)._error(att, omega))
+    r = [measure_base_motion(euler, 1.0, omega, op=op, step=h, fmus=fmu_paths) / predicted
+         for h in (5e-4, 2.5e-4)]
+    assert abs(r[1] - 1) < 0.05
+    assert abs(2 * r[1] - r[0] - 1) < 0.02

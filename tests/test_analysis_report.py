@@ -47,6 +47,8 @@ def test_report_has_every_section_and_no_external_reference(report):
     srcs = re.findall(r'src="([^"]*)"', page)
     assert len(srcs) >= 9 and all(s.startswith("data:image/png;base64,") for s in srcs)
     assert "<script" not in page and "<link" not in page
+    # the measured parts ran: loop FRF per axis and base motion in co-simulation
+    assert "max |mag err| [dB]" in page and "extrapolated h -&gt; 0" in page
 
 
 def test_report_json_matches_the_analysis(report):
