@@ -103,6 +103,14 @@ class Rejection:
     def _gain(self, kind, axis, omega):
         return np.array([self._response(kind, axis, w) for w in omega])
 
+    def deviation(self, attitude, omega: float) -> np.ndarray:
+        """Boresight deviation phasor (NED, rad) for the Euler-angle phasor ``attitude``."""
+        return self._error(np.asarray(attitude, complex), omega)
+
+    def peak_error(self, attitude, omega: float) -> float:
+        """Peak pointing error [rad] over a cycle for the Euler-angle phasor ``attitude``."""
+        return peak_amplitude(self.deviation(attitude, omega))
+
     def paper_error_deg(self) -> dict:
         """Pointing-error amplitude [deg] under the paper's q_N, per frequency.
 
@@ -113,7 +121,7 @@ class Rejection:
         for w in sorted({f for _, f in PAPER_DISTURBANCE.values()}):
             att = np.array([np.deg2rad(a) if f == w else 0.0
                             for a, f in PAPER_DISTURBANCE.values()])
-            out[w] = float(np.rad2deg(peak_amplitude(self._error(att, w))))
+            out[w] = float(np.rad2deg(self.peak_error(att, w)))
         return out
 
     def plot(self, fig=None):

@@ -463,11 +463,11 @@ def _base_motion_measurement(ctx, rej, fmus) -> str:
     import numpy as np
 
     from analysis.frf import measure_base_motion
-    from analysis.rejection import PAPER_DISTURBANCE, peak_amplitude
+    from analysis.rejection import PAPER_DISTURBANCE
     h = ctx.step
     rows = []
     for k, (euler, (amp, w)) in enumerate(PAPER_DISTURBANCE.items()):
-        pred = peak_amplitude(rej._error(np.deg2rad(amp) * np.eye(3)[k], w))
+        pred = rej.peak_error(np.deg2rad(amp) * np.eye(3)[k], w)
         m = [measure_base_motion(euler, amp, w, op=ctx.op, step=hh, Kv=ctx.Kv, lam=ctx.lam,
                                  fmus=fmus) for hh in (h, h / 4)]
         richardson = m[1] + (m[1] - m[0]) / 3  # the error is first order in h

@@ -106,10 +106,10 @@ def test_base_motion_rejection_matches_cosimulation(fmu_paths, euler, omega):
     # master's sampling shows at first order in h: two steps, Richardson to h -> 0
     from analysis.frf import measure_base_motion
     from analysis.linearize import OperatingPoint
-    from analysis.rejection import base_motion_rejection, peak_amplitude
+    from analysis.rejection import base_motion_rejection
     op = OperatingPoint(q=(np.deg2rad(160.6), 0.0, np.deg2rad(40.7)))
     att = np.deg2rad(1.0) * np.eye(3)[["roll", "pitch", "yaw"].index(euler)]
-    predicted = peak_amplitude(base_motion_rejection(op)._error(att, omega))
+    predicted = base_motion_rejection(op).peak_error(att, omega)
     r = [measure_base_motion(euler, 1.0, omega, op=op, step=h, fmus=fmu_paths) / predicted
          for h in (5e-4, 2.5e-4)]
     assert abs(r[1] - 1) < 0.05

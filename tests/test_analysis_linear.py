@@ -219,3 +219,11 @@ def test_base_motion_rejection_limits():
     assert comp.rate_db("wz", w)[0] == pytest.approx(
         comp.attitude_db("yaw", w)[0] - 20 * math.log10(w), abs=0.05)  # E = I at level
     assert comp.attitude_db("roll", w)[0] < -30
+
+
+def test_peak_amplitude_is_the_ellipse_semi_major_axis():
+    from analysis.rejection import peak_amplitude
+    v = np.array([1.0 + 0.5j, -0.2 + 2.0j, 0.3 - 0.1j])
+    t = np.linspace(0, 2 * np.pi, 200001)
+    brute = np.max(np.linalg.norm(np.real(v[:, None] * np.exp(1j * t)), axis=0))
+    assert peak_amplitude(v) == pytest.approx(brute, rel=1e-9)
