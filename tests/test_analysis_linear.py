@@ -16,8 +16,7 @@ import pytest
 from scipy.optimize import brentq
 
 from analysis.linearize import OperatingPoint, linearize, parameter_vector
-from analysis.loops import (analyze_loops, loop_at_a_time, loop_transfer, pd_on_inertia,
-                            siso_margins)
+from analysis.loops import analyze_loops, pd_on_inertia, siso_margins
 from analysis.rejection import base_motion_rejection
 from models import dynamics as dyn
 from models.parameters import by_name, GIMBAL

@@ -1,7 +1,6 @@
 """The HTML report: every section, self-contained, numbers equal to the analysis."""
 
 import json
-import math
 import re
 
 import numpy as np
