@@ -50,7 +50,7 @@ def test_run_demo_end_to_end(cosim, tmp_path):
     assert [r["name"] for r in summary["runs"]] == ["moving_base", "still_base"]
     for r in summary["runs"]:
         assert r["status"] == "ok" and r["steps"] == 500 and r["wall_s"] > 0
-        assert "final.gimbal.q_az" in r["metrics"]  # the scenario's metrics ran
+        assert "final.gimbal.q_az" in r  # the scenario's metrics ran, flat in the record
     df, meta = read_results(out / "moving_base.parquet")
     assert len(df) == 51 and df["time"].iloc[-1] == pytest.approx(0.5)
     assert {"gimbal.q_az", "gimbal.los_n", "beacon.rf", "beacon.pointing_error",
