@@ -496,11 +496,17 @@ def _controller_section(ctx, la) -> str:
     z0 = float(np.linalg.norm(nn.initial_weights()))
     kz, zm = float(P.get("Kz", 0.0)), float(P.get("Zm", 0.0))
     extra = kz * (z0 + zm)
+    capped = ""
+    if int(P.get("variant", 1)) == 1 and extra > float(P["kd_max"]) - ctx.Kv[0]:
+        # the default variant caps Kv + Kz (|Z| + Zm) at kd_max (sampled-loop stability)
+        extra = max(float(P["kd_max"]) - ctx.Kv[0], 0.0)
+        capped = (f" The default variant caps Kv + Kz (|Z| + Zm) at kd_max = "
+                  f"{float(P['kd_max']):g} N.m.s/rad, so the extra gain is {extra:.4g}.")
     text = _p(f"NnController: eq (17) tau = W^T sigma(V^T x) + Kv r - v - v_rf with eq (20) "
               f"v = -Kz (|Z| + Zm) r, i.e. -v adds Kz (|Z| + Zm) to Kv. With Kz = {kz:g}, "
-              f"Zm = {zm:g} and the initial weights (|Z0| = {z0:.3f}) the PD gain on r is "
-              f"Kv + {extra:.4g}; the margins above (Kz = 0) are those of the paper's "
-              "Kv alone.")
+              f"Zm = {zm:g} and the initial weights (|Z0| = {z0:.3f}) that is "
+              f"{kz * (z0 + zm):.4g}.{capped} The PD gain on r is Kv + {extra:.4g}; the "
+              "margins above (Kz = 0) are those of the paper's Kv alone.")
     if extra <= 0:
         return text
     Kv_eff = tuple(k + extra for k in ctx.Kv)
