@@ -15,7 +15,21 @@ from . import kinematics as kin
 from .block import Block, Variable
 from .parameters import BASE_MOTION
 
-__all__ = ["base_motion_block", "euler_angles"]
+__all__ = ["base_motion_block", "euler_angles", "VEHICLE_MOTION"]
+
+#: The vehicle-motion signals: BaseMotion's outputs, and inputs of the gimbal and of
+#: the controllers (which read them from the terminal's IMU).
+VEHICLE_MOTION = (
+    Variable("roll", "rad", "Vehicle roll (ZYX Euler).", display_unit="deg"),
+    Variable("pitch", "rad", "Vehicle pitch (ZYX Euler).", display_unit="deg"),
+    Variable("yaw", "rad", "Vehicle yaw (ZYX Euler).", display_unit="deg"),
+    Variable("wx", "rad/s", "Vehicle body rate about x (forward).", display_unit="deg/s"),
+    Variable("wy", "rad/s", "Vehicle body rate about y (right).", display_unit="deg/s"),
+    Variable("wz", "rad/s", "Vehicle body rate about z (down).", display_unit="deg/s"),
+    Variable("dwx", "rad/s2", "Vehicle body angular acceleration about x."),
+    Variable("dwy", "rad/s2", "Vehicle body angular acceleration about y."),
+    Variable("dwz", "rad/s2", "Vehicle body angular acceleration about z."),
+)
 
 
 def euler_angles(t, P):
@@ -39,21 +53,12 @@ def base_motion_block() -> Block:
     output = ca.Function("output", [t, x, u, p], [ca.vertcat(e, w, dw)],
                          ["t", "x", "u", "p"], ["y"])
     empty = ca.SX(0, 1)
-    names = [("roll", "rad", "Vehicle roll (ZYX Euler).", "deg"),
-             ("pitch", "rad", "Vehicle pitch (ZYX Euler).", "deg"),
-             ("yaw", "rad", "Vehicle yaw (ZYX Euler).", "deg"),
-             ("wx", "rad/s", "Body rate about x (forward).", "deg/s"),
-             ("wy", "rad/s", "Body rate about y (right).", "deg/s"),
-             ("wz", "rad/s", "Body rate about z (down).", "deg/s"),
-             ("dwx", "rad/s2", "Body angular acceleration about x.", None),
-             ("dwy", "rad/s2", "Body angular acceleration about y.", None),
-             ("dwz", "rad/s2", "Body angular acceleration about z.", None)]
     return Block(
         name="BaseMotion",
         description=("Vehicle stand-in: sinusoidal roll, pitch and yaw (the paper's q_N "
                      "by default) with consistent body rates and angular accelerations."),
         parameters=BASE_MOTION, inputs=(),
-        outputs=tuple(Variable(n, un, d, display_unit=du) for n, un, d, du in names),
+        outputs=VEHICLE_MOTION,
         states=(),
         init=ca.Function("init", [t, u, p], [empty], ["t", "u", "p"], ["x0"]),
         step=ca.Function("step", [t, x, u, p, h], [empty], ["t", "x", "u", "p", "h"],

@@ -12,6 +12,7 @@ import casadi as ca
 
 from . import dynamics as dyn
 from . import kinematics as kin
+from .base_motion import VEHICLE_MOTION
 from .block import Block, Variable
 from .parameters import GIMBAL
 
@@ -27,15 +28,7 @@ _JOINT_NAMES = {"az": "azimuth", "cl": "canted-level", "el": "elevation"}
 GIMBAL_INPUTS = (
     *(Variable(f"tau_{j}", "N.m", f"Motor torque on the {_JOINT_NAMES[j]} joint.")
       for j in _JOINTS),
-    Variable("roll", "rad", "Vehicle roll (ZYX Euler).", display_unit="deg"),
-    Variable("pitch", "rad", "Vehicle pitch (ZYX Euler).", display_unit="deg"),
-    Variable("yaw", "rad", "Vehicle yaw (ZYX Euler).", display_unit="deg"),
-    Variable("wx", "rad/s", "Vehicle body rate about x (forward).", display_unit="deg/s"),
-    Variable("wy", "rad/s", "Vehicle body rate about y (right).", display_unit="deg/s"),
-    Variable("wz", "rad/s", "Vehicle body rate about z (down).", display_unit="deg/s"),
-    Variable("dwx", "rad/s2", "Vehicle body angular acceleration about x."),
-    Variable("dwy", "rad/s2", "Vehicle body angular acceleration about y."),
-    Variable("dwz", "rad/s2", "Vehicle body angular acceleration about z."),
+    *VEHICLE_MOTION,
 )
 
 GIMBAL_OUTPUTS = (

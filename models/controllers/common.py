@@ -5,9 +5,11 @@ from __future__ import annotations
 import casadi as ca
 
 from .. import kinematics as kin
+from ..base_motion import VEHICLE_MOTION
 from ..block import Variable
 
 __all__ = ["CONTROLLER_INPUTS", "torque_outputs", "split_inputs", "tracking_error",
+           "controller_symbols", "filtered_error",
            "saturate", "wrap_angle", "actual_look", "transmit_enable", "TX_ENABLE",
            "TORQUE_OUTPUT_NAMES"]
 
@@ -19,15 +21,7 @@ CONTROLLER_INPUTS = (
     *(Variable(f"dq_{j}", "rad/s", f"Measured {n} joint rate.", display_unit="deg/s")
       for j, n in _AXES),
     Variable("rf", "V", "Beacon receiver output.", 0.0),
-    Variable("roll", "rad", "Vehicle roll (ZYX Euler), from the IMU.", display_unit="deg"),
-    Variable("pitch", "rad", "Vehicle pitch (ZYX Euler), from the IMU.", display_unit="deg"),
-    Variable("yaw", "rad", "Vehicle yaw (ZYX Euler), from the IMU.", display_unit="deg"),
-    Variable("wx", "rad/s", "Vehicle body rate about x, from the IMU.", display_unit="deg/s"),
-    Variable("wy", "rad/s", "Vehicle body rate about y, from the IMU.", display_unit="deg/s"),
-    Variable("wz", "rad/s", "Vehicle body rate about z, from the IMU.", display_unit="deg/s"),
-    Variable("dwx", "rad/s2", "Vehicle body angular acceleration about x (0 if unknown)."),
-    Variable("dwy", "rad/s2", "Vehicle body angular acceleration about y (0 if unknown)."),
-    Variable("dwz", "rad/s2", "Vehicle body angular acceleration about z (0 if unknown)."),
+    *VEHICLE_MOTION,
     *(Variable(f"tau_ext_{j}", "N.m", f"External torque added to the {n} command "
                "(feedforward, test excitation).") for j, n in _AXES),
 )
@@ -69,6 +63,24 @@ def tracking_error(qd, dqd, q, dq):
     """``e = q_d - q`` (eq 8, azimuth wrapped) and its rate."""
     e = ca.vertcat(wrap_angle(qd[0] - q[0]), qd[1] - q[1], qd[2] - q[2])
     return e, dqd - dq
+
+
+def controller_symbols(n_state: int, parameters):
+    """Symbols ``(t, h, x, u, p)`` of a controller block and ``P``, its named parameters."""
+    t, h = ca.SX.sym("t"), ca.SX.sym("h")
+    x = ca.SX.sym("x", n_state)
+    u = ca.SX.sym("u", len(CONTROLLER_INPUTS))
+    p = ca.SX.sym("p", len(parameters))
+    return t, h, x, u, p, {v.name: p[i] for i, v in enumerate(parameters)}
+
+
+def filtered_error(qd, dqd, s, P):
+    """``(e, de, r, kv, lam)``: eq (8), its rate, ``r = de + lambda e`` (eq 9), and the
+    per-axis gain vectors Kv and lambda."""
+    lam = ca.vertcat(P["lambda_az"], P["lambda_cl"], P["lambda_el"])
+    kv = ca.vertcat(P["kv_az"], P["kv_cl"], P["kv_el"])
+    e, de = tracking_error(qd, dqd, s["q"], s["dq"])
+    return e, de, de + lam * e, kv, lam
 
 
 def saturate(tau, limit):

@@ -26,13 +26,13 @@ compensated for the vehicle attitude, with consistent ``dq_d`` and ``ddq_d``.
 from __future__ import annotations
 
 import casadi as ca
-import numpy as np
 
 from ..block import Block, Variable
 from ..parameters import NN_CONTROLLER
 from . import neural as nn
-from .common import (CONTROLLER_INPUTS, TX_ENABLE, actual_look, saturate, split_inputs,
-                     torque_outputs, tracking_error, transmit_enable, wrap_angle)
+from .common import (CONTROLLER_INPUTS, TX_ENABLE, actual_look, controller_symbols,
+                     filtered_error, saturate, split_inputs, torque_outputs, transmit_enable,
+                     wrap_angle)
 from .reference import joint_reference, look_to_joint_jacobian
 from .scan import demodulator_derivatives, scan_offset, unit_direction
 
@@ -87,10 +87,7 @@ def _laws(t, x, u, P):
     look_cmd = look + scan_offset(t, radius, P["scan_frequency"], look[1])
 
     qd, dqd, ddqd = joint_reference(t, look_cmd, s["attitude"], s["w"], s["dw"])
-    lam = ca.vertcat(P["lambda_az"], P["lambda_cl"], P["lambda_el"])
-    kv = ca.vertcat(P["kv_az"], P["kv_cl"], P["kv_el"])
-    e, de = tracking_error(qd, dqd, s["q"], s["dq"])
-    r = de + lam * e
+    e, de, r, kv, lam = filtered_error(qd, dqd, s, P)
 
     zeta1 = ca.if_else(literal, dqd, ddqd) + lam * de
     zeta2 = dqd + lam * e
@@ -134,11 +131,7 @@ def _laws(t, x, u, P):
 
 def nn_controller_block() -> Block:
     """Build the ``NnController`` block."""
-    t, h = ca.SX.sym("t"), ca.SX.sym("h")
-    x = ca.SX.sym("x", N_STATE)
-    u = ca.SX.sym("u", len(CONTROLLER_INPUTS))
-    p = ca.SX.sym("p", len(NN_CONTROLLER))
-    P = {v.name: p[i] for i, v in enumerate(NN_CONTROLLER)}
+    t, h, x, u, p, P = controller_symbols(N_STATE, NN_CONTROLLER)
     outputs, dx, grad = _laws(t, x, u, P)
 
     # forward Euler; the literal variant latches sign(grad) when the step track ends

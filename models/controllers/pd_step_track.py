@@ -15,8 +15,8 @@ import casadi as ca
 
 from ..block import Block, Variable
 from ..parameters import PD_STEP_TRACK
-from .common import (CONTROLLER_INPUTS, TX_ENABLE, saturate, split_inputs, torque_outputs,
-                     tracking_error, transmit_enable)
+from .common import (CONTROLLER_INPUTS, TX_ENABLE, controller_symbols, filtered_error,
+                     saturate, split_inputs, torque_outputs, transmit_enable)
 from .reference import joint_reference
 
 __all__ = ["pd_step_track_block", "MAX_STEP"]
@@ -44,18 +44,12 @@ def _look(x, P):
 
 def pd_step_track_block() -> Block:
     """Build the ``PdStepTrack`` block."""
-    t, h = ca.SX.sym("t"), ca.SX.sym("h")
-    x = ca.SX.sym("x", _N_STATE)
-    u = ca.SX.sym("u", len(CONTROLLER_INPUTS))
-    p = ca.SX.sym("p", len(PD_STEP_TRACK))
-    P = {v.name: p[i] for i, v in enumerate(PD_STEP_TRACK)}
+    t, h, x, u, p, P = controller_symbols(_N_STATE, PD_STEP_TRACK)
     s = split_inputs(u)
 
     qd, dqd, _ = joint_reference(t, _look(x, P), s["attitude"], s["w"], s["dw"])
-    lam = ca.vertcat(P["lambda_az"], P["lambda_cl"], P["lambda_el"])
-    kv = ca.vertcat(P["kv_az"], P["kv_cl"], P["kv_el"])
-    e, de = tracking_error(qd, dqd, s["q"], s["dq"])
-    tau = saturate(kv * (de + lam * e) + s["tau_ext"], P["tau_max"])
+    e, _, r, kv, _ = filtered_error(qd, dqd, s, P)
+    tau = saturate(kv * r + s["tau_ext"], P["tau_max"])
     output = ca.Function("output", [t, x, u, p],
                          [ca.vertcat(tau, qd, transmit_enable(s["rf"], e, P), x[0:4], x[6])],
                          ["t", "x", "u", "p"], ["y"])
