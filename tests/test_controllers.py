@@ -156,3 +156,24 @@ def test_step_track_keeps_direction_when_better_and_reverses_when_worse(pd_block
     assert y[names.index("step_el")] == pytest.approx(0.5 * step0)
     # back on cross-elevation, moving on in the direction that worked
     assert y[names.index("offset_xel")] == pytest.approx(step0 + 1.2 * step0)
+
+
+@pytest.mark.parametrize("t0", [0.0, 100.0])
+def test_literal_step_track_runs_for_direction_time_after_start_whatever_the_start(
+        nn_block, t0):
+    """The literal variant scans for direction_time (0.5 s) after initialisation, then
+    stops: q_d returns to the IK of the reference exactly."""
+    p = nn_block.parameter_vector(variant=0, ref_az=2.8, ref_el=0.7)
+    u = inputs(q=(2.8, 0, 0.7))
+    x = nn_block.initial_state(t0, u, p)
+    names = [v.name for v in nn_block.outputs]
+    qd0 = nn_block.outputs_at(t0, x, u, p)[names.index("qd_el")]
+    assert qd0 == pytest.approx(0.7, abs=1e-12)
+    h = 1e-3
+    offsets = []
+    for k in range(800):
+        x = nn_block.do_step(t0 + k * h, x, u, p, h)
+        offsets.append(nn_block.outputs_at(t0 + (k + 1) * h, x, u, p)[names.index("qd_el")] - 0.7)
+    offsets = np.abs(offsets)
+    assert offsets[200:480].max() > 0.5 * 0.05 * DEG   # scanning (radius 0.05 deg)
+    assert offsets[520:].max() < 1e-12                   # latched: scan off

@@ -12,12 +12,15 @@ Two variants (parameter ``variant``):
   step track at the start (a conical scan for ``direction_time``, then its signs
   are latched and the scan stops), as Sec. IV describes.
 * 1, ``default``: the same structure made to work. ``zeta_1 = ddq_d + lambda de``
-  (Lewis's form); ``eRF = rf_max - RF`` in eq (21) and in the decay, so the push
-  vanishes on the peak; the direction is the continuous conical-scan gradient (a
-  unit vector, re-estimated all the time, so the antenna cannot push through the
-  peak); the reference is handed over to where the antenna really points while the
-  beacon is locked (the paper's Conclusions recommend it), which removes the PD
-  loop's opposition to v_rf and with it the residual error.
+  (Lewis's form); eq (21) as ``v_rf = -K_rf_scaled |Z| sqrt(rf_max eRF) d`` with
+  ``eRF = rf_max - RF`` (eRF in the decay too), so the push vanishes on the peak and
+  grows with the distance to it; the direction is the continuous conical-scan
+  gradient (a unit vector, re-estimated all the time, so the antenna cannot push
+  through the peak); the reference is handed over to where the antenna really points
+  while the beacon is locked (the paper's Conclusions recommend it), which removes the
+  PD loop's opposition to v_rf and with it the residual error; and
+  ``Kv + Kz (|Z| + Zm)`` is capped at ``kd_max``, inside the sampled loop's stability
+  limit. The README gives each change's evidence.
 
 The reference ``q_d`` comes from inverse kinematics (eqs 4-6) of the look direction,
 compensated for the vehicle attitude, with consistent ``dq_d`` and ``ddq_d``.
@@ -80,7 +83,7 @@ def _laws(t, x, u, P):
     # in the default variant it shrinks toward the peak
     shrink = ca.fmin(ca.fmax(e_rf, 0) / SCAN_SHRINK_LEVEL, 1)
     radius_default = P["scan_radius_min"] + (P["scan_radius"] - P["scan_radius_min"]) * shrink
-    scanning = ca.if_else(literal, t < P["direction_time"], 1) * (P["rf_enable"] > 0.5)
+    scanning = ca.if_else(literal, age < P["direction_time"], 1) * (P["rf_enable"] > 0.5)
     # the scan fades in over 0.1 s so that it starts without a jump in dq_d
     fade_in = 1 - ca.exp(-age / 0.1)
     radius = scanning * fade_in * ca.if_else(literal, P["scan_radius"], radius_default)
@@ -136,7 +139,8 @@ def nn_controller_block() -> Block:
 
     # forward Euler; the literal variant latches sign(grad) when the step track ends
     x_next = x + h * dx
-    crossing = ca.logic_and(t < P["direction_time"], t + h >= P["direction_time"])
+    age = x[_I_AGE]  # time since initialisation: the start time need not be 0
+    crossing = ca.logic_and(age < P["direction_time"], age + h >= P["direction_time"])
     latched = ca.if_else(crossing, ca.sign(grad), x[_I_DIR])
     x_next = ca.vertcat(x_next[0:_I_DIR.start], latched, x_next[_I_AGE])
 
