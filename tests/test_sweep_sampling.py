@@ -103,3 +103,8 @@ def test_scale_needs_a_dimensionless_number(paper):
     ctx = _ctx(paper, {"parameters": {"gimbal.I3_y": {**U, "mode": "scale"}}})
     with pytest.raises(UnitError, match="scale"):
         draw(ctx, 0, 0)
+
+
+def test_unknown_variable_fails_before_any_sample(paper):
+    with pytest.raises(ScenarioError, match="unknown variable of gimbal 'q0_azz'.*'q0_az'"):
+        _ctx(paper, {"parameters": {"gimbal.q0_azz": U}})

@@ -248,7 +248,7 @@ def run_sweep(scenario, samples: int | None = None, seed: int | None = None,
         tasks[i] = SampleTask(sc, ctx.case.name, s, seed, {c: str(p) for c, p in paths.items()},
                               {c: ctx.fmu_of(c, s.components) for c in sc.components},
                               spec.compliance)
-    rows = []
+    rows, lost = [], []
     own = client is None and bool(todo)
     if own:
         client = make_client(workers, scheduler)
@@ -259,13 +259,21 @@ def run_sweep(scenario, samples: int | None = None, seed: int | None = None,
                                  retries=retries): i for i, t in tasks.items()}
         with tqdm(total=len(wanted), initial=len(wanted) - len(todo), unit="sample",
                   file=sys.stderr, disable=not progress, desc=sc.name) as bar:
-            for fut in as_completed(futures):
+            # its loop must be this client's: by default it takes the newest Client's
+            done_iter = as_completed(futures, loop=client.loop) if futures else []
+            for fut in done_iter:
                 i = futures[fut]
-                if fut.status == "finished":
-                    row = fut.result()
-                else:
+                if fut.cancelled():  # scheduler lost or restarted: redo on resume
+                    lost.append(i)
+                    continue
+                if fut.status == "error":  # raised after its retries, or KilledWorker
                     exc = fut.exception()
                     row = _failed(tasks[i], f"{type(exc).__name__}: {exc}")
+                elif fut.status == "finished":
+                    row = fut.result()
+                else:  # finished, then its worker died with the result: wait for the re-run
+                    done_iter.add(fut)
+                    continue
                 fut.release()
                 if store:
                     store.write(row)
@@ -281,6 +289,9 @@ def run_sweep(scenario, samples: int | None = None, seed: int | None = None,
             client.close()
             if cluster is not None:
                 cluster.close()
+    if lost:
+        raise CosimError(f"{len(lost)} samples were cancelled by the cluster (scheduler lost?); "
+                         f"{len(rows)} written" + ("; rerun with --resume" if store else ""))
     files = []
     if store:
         table, path = store.merge(wanted)

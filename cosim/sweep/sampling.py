@@ -90,6 +90,10 @@ class SampleContext:
         for name in self.fmu_names():
             if name not in self.fmu_paths:
                 self.fmu_paths[name] = resolve_fmu(name, scenario.base_dir)
+        swapped = {d.name for d in spec.components}
+        for ref in [d.name for d in spec.parameters] + list(spec.noise_seeds or []):
+            if split_ref(ref)[0] not in swapped:  # fail once here, not in every sample
+                self.variable(ref)
 
     def fmu_names(self) -> list[str]:
         """Every FMU a sample may use."""

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -73,8 +74,8 @@ class StartOffset:
 class Compliance:
     """Limits of the pointing statistics (SI: rad and s)."""
 
-    pointing_limit: float = 0.2 * 3.141592653589793 / 180
-    mute_threshold: float = 0.5 * 3.141592653589793 / 180
+    pointing_limit: float = math.radians(0.2)
+    mute_threshold: float = math.radians(0.5)
     mute_within: float = 0.1
     acquire_within: float = 5.0
     error: str = "beacon.pointing_error"
@@ -166,7 +167,7 @@ def _distribution(name: str, raw, where: str, mode_allowed=True) -> Distribution
             raise ScenarioError(f"{where}: a choice is absolute (no mode)")
         return Distribution(name, kind, tuple(values), None, mode, weights)
     first, second = sorted(_KEYS[kind], key=("low", "mean", "high", "sd").index)
-    unit = parse_quantity(raw[first])[1] if not isinstance(raw[first], bool) else None
+    unit = parse_quantity(raw[first])[1]
     if unit is None and isinstance(raw[second], str):
         unit = parse_quantity(raw[second])[1]  # "0" and "5 deg": both in deg
     a, b = _number(raw[first], unit, f"{where}.{first}"), _number(raw[second], unit,
@@ -253,7 +254,7 @@ def parse_sweep(table: dict, scenario: Scenario) -> SweepSpec:
             if d.kind == "choice":
                 if not all(isinstance(v, (int, float, str)) for v in d.args):
                     raise ScenarioError(f"sweep.{d.name}: choices must be angles")
-            elif UnitTable().unit(d.unit).dims != UnitTable().unit("rad").dims:
+            elif _UNITS.unit(d.unit).dims != _UNITS.unit("rad").dims:
                 raise ScenarioError(f"sweep.{d.name}: needs an angle unit (\"deg\"), got "
                                     f"{d.unit!r}")
         start = StartOffset(dists["radius"], dists["direction"], **names)
