@@ -3,8 +3,10 @@
 The rule checked: whenever the true pointing error exceeds ``mute_threshold``
 (0.5 deg) the terminal must stop transmitting within ``mute_within`` (100 ms), and
 it must not transmit while the error is above ``pointing_limit`` (0.2 deg). The
-terminal's ``tx_enable`` output is what it decides; the true error is what the
-simulation knows and the terminal does not.
+terminal's ``tx_enable`` output is what it decides, from what it knows (beacon
+within ``tx_drop`` of ``rf_max`` and joints tracking within ``tx_tracking_error``,
+see :mod:`cosim.sweep`); the true error is what the simulation knows and the
+terminal does not.
 
 From sampled series ``t`` [s], ``err`` [rad] and ``tx`` (1 transmit, 0 muted) on the
 recording grid (its interval is the resolution of every time below):
