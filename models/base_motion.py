@@ -12,7 +12,7 @@ from __future__ import annotations
 import casadi as ca
 
 from . import kinematics as kin
-from .block import Block, Variable
+from .block import Block, Variable, source_block
 from .parameters import BASE_MOTION
 
 __all__ = ["base_motion_block", "euler_angles", "VEHICLE_MOTION"]
@@ -39,29 +39,16 @@ def euler_angles(t, P):
     return ca.vertcat(axis("roll"), axis("pitch"), P["heading"] + axis("yaw"))
 
 
+def _motion(t, P):
+    e = euler_angles(t, P)
+    w = ca.mtimes(kin.euler_rates_to_body(e), ca.jacobian(e, t))
+    return ca.vertcat(e, w, ca.jacobian(w, t))
+
+
 def base_motion_block() -> Block:
     """Build the ``BaseMotion`` block (no inputs, no state: a function of time)."""
-    t, h = ca.SX.sym("t"), ca.SX.sym("h")
-    x, u = ca.SX.sym("x", 0), ca.SX.sym("u", 0)
-    p = ca.SX.sym("p", len(BASE_MOTION))
-    P = {v.name: p[i] for i, v in enumerate(BASE_MOTION)}
-
-    e = euler_angles(t, P)
-    de = ca.jacobian(e, t)
-    w = ca.mtimes(kin.euler_rates_to_body(e), de)
-    dw = ca.jacobian(w, t)
-    output = ca.Function("output", [t, x, u, p], [ca.vertcat(e, w, dw)],
-                         ["t", "x", "u", "p"], ["y"])
-    empty = ca.SX(0, 1)
-    return Block(
-        name="BaseMotion",
-        description=("Vehicle stand-in: sinusoidal roll, pitch and yaw (the paper's q_N "
-                     "by default) with consistent body rates and angular accelerations."),
-        parameters=BASE_MOTION, inputs=(),
-        outputs=VEHICLE_MOTION,
-        states=(),
-        init=ca.Function("init", [t, u, p], [empty], ["t", "u", "p"], ["x0"]),
-        step=ca.Function("step", [t, x, u, p, h], [empty], ["t", "x", "u", "p", "h"],
-                         ["x_next"]),
-        output=output, max_step=1.0,
-    )
+    return source_block(
+        "BaseMotion",
+        "Vehicle stand-in: sinusoidal roll, pitch and yaw (the paper's q_N by default) "
+        "with consistent body rates and angular accelerations.",
+        BASE_MOTION, VEHICLE_MOTION, _motion)

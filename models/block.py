@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-__all__ = ["Variable", "Block", "substeps", "SUBSTEP_TOLERANCE"]
+__all__ = ["Variable", "Block", "source_block", "substeps", "SUBSTEP_TOLERANCE"]
 
 #: Relative slack in the sub-step count so that H = k * max_step gives k, not k + 1.
 SUBSTEP_TOLERANCE = 1e-9
@@ -198,6 +198,34 @@ class Block:
         for i in range(n):
             x = self.step(t + i * h, x, u, p, h)
         return np.asarray(x).ravel()
+
+
+def source_block(name: str, description: str, parameters, outputs, signals) -> Block:
+    """A block with no inputs and no state whose outputs are functions of time.
+
+    Parameters
+    ----------
+    name, description : str
+    parameters, outputs : tuple of Variable
+    signals : callable
+        ``signals(t, P) -> SX`` column of the outputs, ``P`` the dict of named
+        parameter symbols.
+    """
+    t, h = ca.SX.sym("t"), ca.SX.sym("h")
+    x, u = ca.SX.sym("x", 0), ca.SX.sym("u", 0)
+    p = ca.SX.sym("p", len(parameters))
+    P = {v.name: p[i] for i, v in enumerate(parameters)}
+    empty = ca.SX(0, 1)
+    return Block(
+        name=name, description=description, parameters=tuple(parameters), inputs=(),
+        outputs=tuple(outputs), states=(),
+        init=ca.Function("init", [t, u, p], [empty], ["t", "u", "p"], ["x0"]),
+        step=ca.Function("step", [t, x, u, p, h], [empty], ["t", "x", "u", "p", "h"],
+                         ["x_next"]),
+        output=ca.Function("output", [t, x, u, p], [signals(t, P)], ["t", "x", "u", "p"],
+                           ["y"]),
+        max_step=1.0,  # nothing to integrate
+    )
 
 
 def _col(v) -> ca.DM:

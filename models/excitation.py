@@ -25,7 +25,7 @@ import math
 import casadi as ca
 import numpy as np
 
-from .block import Block, Variable
+from .block import Block, Variable, source_block
 
 __all__ = ["excitation_block", "EXCITATION", "MAX_STEPS", "schedule"]
 
@@ -86,27 +86,16 @@ def _waveform(t, P):
 
 def excitation_block() -> Block:
     """Build the ``Excitation`` block (no inputs, no state: a function of time)."""
-    t, h = ca.SX.sym("t"), ca.SX.sym("h")
-    x, u = ca.SX.sym("x", 0), ca.SX.sym("u", 0)
-    p = ca.SX.sym("p", len(EXCITATION))
-    P = {v.name: p[i] for i, v in enumerate(EXCITATION)}
-    s = _waveform(t, P)
-    y = ca.vertcat(*(P[f"amplitude_{a}"] * s for a in _AXES))
-    empty = ca.SX(0, 1)
-    return Block(
-        name="Excitation",
-        description=("Test torque source for frequency-response measurement: sine, "
-                     "stepped sine or Schroeder multisine on the three joint axes."),
-        parameters=EXCITATION, inputs=(),
-        outputs=tuple(Variable(f"tau_{a}", "N.m", f"Excitation torque, {a} axis.")
-                      for a in _AXES),
-        states=(),
-        init=ca.Function("init", [t, u, p], [empty], ["t", "u", "p"], ["x0"]),
-        step=ca.Function("step", [t, x, u, p, h], [empty], ["t", "x", "u", "p", "h"],
-                         ["x_next"]),
-        output=ca.Function("output", [t, x, u, p], [y], ["t", "x", "u", "p"], ["y"]),
-        max_step=1.0,
-    )
+    def torques(t, P):
+        s = _waveform(t, P)
+        return ca.vertcat(*(P[f"amplitude_{a}"] * s for a in _AXES))
+    return source_block(
+        "Excitation",
+        "Test torque source for frequency-response measurement: sine, stepped sine or "
+        "Schroeder multisine on the three joint axes.",
+        EXCITATION,
+        tuple(Variable(f"tau_{a}", "N.m", f"Excitation torque, {a} axis.") for a in _AXES),
+        torques)
 
 
 def schedule(omega_start: float, omega_stop: float, n_steps: int, cycles: int,

@@ -5,7 +5,7 @@ They live in the tests, not in ``models/``: they are instruments, not antenna ph
 
 import casadi as ca
 
-from models.block import Block, Variable
+from models.block import Block, Variable, source_block
 
 
 def first_order_lag(name: str = "FirstOrderLag") -> Block:
@@ -57,19 +57,9 @@ def gain(name: str = "Gain") -> Block:
 
 def sine_source(name: str = "SineSource") -> Block:
     """``y = A sin(w t)``, a time-driven source with no inputs."""
-    t, h = ca.SX.sym("t"), ca.SX.sym("h")
-    x, u = ca.SX.sym("x", 0), ca.SX.sym("u", 0)
-    p = ca.SX.sym("p", 2)
-    return Block(
-        name=name,
-        description="Sine source y = A sin(w t).",
-        parameters=(Variable("A", "1", "Amplitude.", 1.0, -1e6, 1e6),
-                    Variable("w", "rad/s", "Angular frequency.", 1.0, 0.0, 1e6)),
-        inputs=(),
-        outputs=(Variable("y", "1", "A sin(w t).", 0.0),),
-        states=(),
-        init=ca.Function("init", [t, u, p], [ca.SX(0, 1)]),
-        step=ca.Function("step", [t, x, u, p, h], [ca.SX(0, 1)]),
-        output=ca.Function("output", [t, x, u, p], [p[0] * ca.sin(p[1] * t)]),
-        max_step=1.0,
-    )
+    return source_block(
+        name, "Sine source y = A sin(w t).",
+        (Variable("A", "1", "Amplitude.", 1.0, -1e6, 1e6),
+         Variable("w", "rad/s", "Angular frequency.", 1.0, 0.0, 1e6)),
+        (Variable("y", "1", "A sin(w t).", 0.0),),
+        lambda t, P: P["A"] * ca.sin(P["w"] * t))
