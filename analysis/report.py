@@ -29,6 +29,7 @@ import html
 import io
 import json
 import math
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -222,7 +223,7 @@ def _json_num(v):
 
 
 def build_report(scenario=None, results_dir=None, measure: bool = True,
-                 frf_points: int = 7, fmus: dict | None = None) -> Report:
+                 frf_points: int = 7, fmus: dict | None = None, progress=None) -> Report:
     """Compute everything the report shows.
 
     Parameters
@@ -237,6 +238,8 @@ def build_report(scenario=None, results_dir=None, measure: bool = True,
         Frequencies per axis, log-spaced from 0.1x to 3x crossover.
     fmus : dict, optional
         ``{model name: .fmu path}`` for the measurement (default: built-in names).
+    progress : callable, optional
+        ``progress(message)`` before each stage (the CLI prints them: ~25 s in all).
     """
     import matplotlib
     matplotlib.use("Agg")
@@ -247,6 +250,8 @@ def build_report(scenario=None, results_dir=None, measure: bool = True,
     from analysis.rejection import PAPER_FREQUENCIES, base_motion_rejection
     from analysis.workspace import workspace_sweep
 
+    say = progress or (lambda message: None)
+    say("linearising the plant and closing the PD loops")
     ctx = scenario_context(scenario)
     sec = {}
     loops = {v: analyze_loops(ctx.op, v, ctx.Kv, ctx.lam) for v in FRICTION_VIEWS}
@@ -332,6 +337,7 @@ def build_report(scenario=None, results_dir=None, measure: bool = True,
         parts, rows = [], []
         for a in la.axes:
             wc = a.margins.crossover_rad_s
+            say(f"measuring the {a.axis} loop on the FMUs ({frf_points} frequencies)")
             m = measure_loop_frf(a.axis, (0.1 * wc, 3 * wc, frf_points), amplitude=0.5,
                                  op=ctx.op, step=ctx.step, Kv=ctx.Kv, lam=ctx.lam, fmus=fmus)
             c = m.compare(a.L)
@@ -355,7 +361,7 @@ def build_report(scenario=None, results_dir=None, measure: bool = True,
                       "max |phase err| [deg]", "mag err, no ZOH [dB]",
                       "phase err, no ZOH [deg]", "peak joint speed [rad/s]"), rows)
             + "".join(parts)
-            + _coulomb_measurement(ctx, loops, fmus))
+            + _coulomb_measurement(ctx, loops, fmus, say))
     else:
         sec["measured-frf"] = _p("Not measured in this run (--no-measure).")
 
@@ -379,9 +385,10 @@ def build_report(scenario=None, results_dir=None, measure: bool = True,
              "reference following the vehicle): "
              + ", ".join(f"{v:.4f} deg at {w:g} rad/s" for w, v in paper.items())
              + f"; the peak is at most {sum(paper.values()):.4f} deg.")
-        + (_base_motion_measurement(ctx, rej, fmus) if measure else "")
+        + (_base_motion_measurement(ctx, rej, fmus, say) if measure else "")
         + _png(rej.plot()) + _png(held.plot()))
 
+    say("margins over the workspace")
     el = workspace_sweep("el", base=ctx.op, Kv=ctx.Kv, lam=ctx.lam)
     tilt = ctx.op.with_(attitude=(math.radians(6.0), math.radians(5.0), 0.0))
     az = workspace_sweep("az", base=tilt, Kv=ctx.Kv, lam=ctx.lam)
@@ -428,11 +435,11 @@ def build_report(scenario=None, results_dir=None, measure: bool = True,
     return Report(sec, summary, f"sotm-cosim frequency-response report: {ctx.name}")
 
 
-def _coulomb_measurement(ctx, loops, fmus, amplitudes=(0.002, 0.5, 5.0)) -> str:
+def _coulomb_measurement(ctx, loops, fmus, say, amplitudes=(0.002, 0.5, 5.0)) -> str:
     """The elevation loop measured with Coulomb friction on, against both linear views."""
-    import numpy as np
-
     from analysis.frf import measure_loop_frf
+
+    say("measuring the elevation loop with Coulomb friction on")
     el = {v: l.axes[2] for v, l in loops.items()}
     wc = el["sliding"].margins.crossover_rad_s
     rows = []
@@ -458,9 +465,11 @@ def _coulomb_measurement(ctx, loops, fmus, amplitudes=(0.002, 0.5, 5.0)) -> str:
                      rows))
 
 
-def _base_motion_measurement(ctx, rej, fmus) -> str:
+def _base_motion_measurement(ctx, rej, fmus, say) -> str:
     """The paper's q_N components one at a time in co-simulation, against the prediction."""
     import numpy as np
+
+    say("measuring base-motion rejection in co-simulation")
 
     from analysis.frf import measure_base_motion
     from analysis.rejection import PAPER_DISTURBANCE
@@ -600,7 +609,9 @@ def _run(args) -> int:
     if args.fmu_dir:
         fmus = {p.stem: str(p) for p in Path(args.fmu_dir).glob("*.fmu")}
     rep = build_report(args.scenario, args.results, measure=not args.no_measure,
-                       frf_points=args.frf_points, fmus=fmus)
+                       frf_points=args.frf_points, fmus=fmus,
+                       progress=lambda message: print(f"report: {message} ...",
+                                                      file=sys.stderr, flush=True))
     out = Path(args.out) if args.out else Path("results") / rep.summary["scenario"] / "report"
     page, js = rep.write(out)
     print(f"wrote {page}")
