@@ -177,6 +177,10 @@ def _controller_common(kv, lam):
                  0.25, 0.0, 10.0),
         _angle("tx_tracking_error", "Joint tracking error above which tx_enable = 0.",
                0.1, 0.0, 10.0),
+        # muting is immediate, transmitting again waits: beacon noise near the
+        # threshold would otherwise toggle the transmitter every few milliseconds
+        Variable("tx_hold", "s", "Time both conditions must hold before tx_enable "
+                 "returns to 1.", 0.1, 0.0, 10.0),
     )
 
 

@@ -117,7 +117,7 @@ def test_torque_saturates_at_the_actuator_limit(nn_block):
 
 
 def test_tx_enable_follows_beacon_drop_and_tracking_error(nn_block):
-    p = nn_block.parameter_vector(rf_enable=0, ref_az=2.8, ref_el=0.7)
+    p = nn_block.parameter_vector(rf_enable=0, ref_az=2.8, ref_el=0.7, tx_hold=0.0)
     for rf, q_el, expect in ((9.9, 0.7, 1.0), (9.7, 0.7, 0.0),
                              (9.9, 0.7 + 0.05 * DEG, 1.0), (9.9, 0.7 + 0.15 * DEG, 0.0)):
         u = inputs(q=(2.8, 0, q_el), rf=rf)
@@ -177,3 +177,24 @@ def test_literal_step_track_runs_for_direction_time_after_start_whatever_the_sta
     offsets = np.abs(offsets)
     assert offsets[200:480].max() > 0.5 * 0.05 * DEG   # scanning (radius 0.05 deg)
     assert offsets[520:].max() < 1e-12                   # latched: scan off
+
+
+@pytest.mark.parametrize("factory", [nn_controller_block, pd_step_track_block])
+def test_tx_mutes_at_once_and_returns_after_the_hold_time(factory):
+    """Conditions fine from t = 0: muted for tx_hold (0.1 s), then on; one bad beacon
+    sample mutes at that sample and restarts the hold."""
+    block = factory()
+    p = block.parameter_vector(rf_enable=0, ref_az=2.8, ref_el=0.7)
+    names = [v.name for v in block.outputs]
+    good, bad = inputs(q=(2.8, 0, 0.7), rf=9.9), inputs(q=(2.8, 0, 0.7), rf=9.0)
+    h = 1e-3
+    x = block.initial_state(0.0, good, p)
+    tx = []
+    for k in range(400):
+        u = bad if k == 200 else good
+        tx.append(block.outputs_at(k * h, x, u, p)[names.index("tx_enable")])
+        x = block.do_step(k * h, x, u, p, h)
+    tx = np.array(tx)
+    assert tx[:100].max() == 0 and tx[100:200].min() == 1   # on after exactly 100 ms
+    assert tx[200] == 0                                     # muted in the same sample
+    assert tx[201:301].max() == 0 and tx[301:].min() == 1   # the hold starts again

@@ -10,7 +10,8 @@ from ..block import Variable
 
 __all__ = ["CONTROLLER_INPUTS", "torque_outputs", "split_inputs", "tracking_error",
            "controller_symbols", "filtered_error",
-           "saturate", "wrap_angle", "actual_look", "transmit_enable", "TX_ENABLE",
+           "saturate", "wrap_angle", "actual_look", "transmit_conditions",
+           "transmit_enable", "transmit_held_next", "TX_ENABLE",
            "TORQUE_OUTPUT_NAMES"]
 
 _AXES = (("az", "azimuth"), ("cl", "canted-level"), ("el", "elevation"))
@@ -30,15 +31,28 @@ TORQUE_OUTPUT_NAMES = ("tau_az", "tau_cl", "tau_el", "qd_az", "qd_cl", "qd_el")
 
 
 TX_ENABLE = Variable("tx_enable", "1", "1: transmission allowed; 0: muted (beacon drop "
-                     "above tx_drop or tracking error above tx_tracking_error).", 1.0)
+                     "above tx_drop or tracking error above tx_tracking_error, or both "
+                     "fine for less than tx_hold).", 1.0)
 
 
-def transmit_enable(rf, e, P):
-    """``tx_enable``: 1 while the beacon is within ``tx_drop`` of its maximum and the
-    joints track within ``tx_tracking_error``; never from the true pointing error."""
+def transmit_conditions(rf, e, P):
+    """1 while the beacon is within ``tx_drop`` of its maximum and the joints track
+    within ``tx_tracking_error``: what the terminal knows, never the true pointing
+    error."""
     beacon_ok = rf >= P["rf_max"] - P["tx_drop"]
     tracking_ok = ca.mmax(ca.fabs(e)) <= P["tx_tracking_error"]
     return ca.logic_and(beacon_ok, tracking_ok)
+
+
+def transmit_enable(ok, held, P):
+    """``tx_enable``: the conditions hold now and have held for ``tx_hold`` (``held``,
+    the time they have held so far; see :func:`transmit_held_next`)."""
+    return ca.logic_and(ok, held >= P["tx_hold"] - 1e-9)
+
+
+def transmit_held_next(ok, held, h, P):
+    """Time the transmit conditions have held, one step later (0 when they fail)."""
+    return ca.if_else(ok, ca.fmin(held + h, P["tx_hold"] + 1.0), 0.0)
 
 
 def torque_outputs():

@@ -34,8 +34,8 @@ from ..block import Block, Variable
 from ..parameters import NN_CONTROLLER
 from . import neural as nn
 from .common import (CONTROLLER_INPUTS, TX_ENABLE, actual_look, controller_symbols,
-                     filtered_error, saturate, split_inputs, torque_outputs, transmit_enable,
-                     wrap_angle)
+                     filtered_error, saturate, split_inputs, torque_outputs,
+                     transmit_conditions, transmit_enable, transmit_held_next, wrap_angle)
 from .reference import joint_reference, look_to_joint_jacobian
 from .scan import demodulator_derivatives, scan_offset, unit_direction
 
@@ -52,7 +52,8 @@ _I_GRAD = slice(_I_MEAN + 1, _I_MEAN + 3)
 _I_LOOK = slice(_I_MEAN + 3, _I_MEAN + 5)
 _I_DIR = slice(_I_MEAN + 5, _I_MEAN + 7)
 _I_AGE = _I_MEAN + 7
-N_STATE = _I_MEAN + 8
+_I_TX = _I_MEAN + 8  # time the transmit conditions have held
+N_STATE = _I_MEAN + 9
 #: The RF push waits for the scan demodulator to settle: off for PUSH_DELAY scan
 #: time constants after start, then ramps in over as many again.
 PUSH_DELAY = 2.0
@@ -126,26 +127,28 @@ def _laws(t, x, u, P):
     seen = actual_look(s["q"], s["attitude"])
     d_look_ref = (P["handover_rate"] * beacon_on * (1 - literal)
                   * ca.vertcat(wrap_angle(seen[0] - look[0]), seen[1] - look[1]))
-    dx = ca.vertcat(d_weights, d_mean, d_grad, d_look_ref, ca.DM.zeros(2), 1)
-    outputs = ca.vertcat(tau, qd, transmit_enable(s["rf"], e, P), ca.norm_2(r), z_norm,
+    dx = ca.vertcat(d_weights, d_mean, d_grad, d_look_ref, ca.DM.zeros(2), 1, 0)
+    tx_ok = transmit_conditions(s["rf"], e, P)
+    outputs = ca.vertcat(tau, qd, transmit_enable(tx_ok, x[_I_TX], P), ca.norm_2(r), z_norm,
                          -v_rf[0], -v_rf[2], direction, look)
-    return outputs, dx, grad
+    return outputs, dx, grad, tx_ok
 
 
 def nn_controller_block() -> Block:
     """Build the ``NnController`` block."""
     t, h, x, u, p, P = controller_symbols(N_STATE, NN_CONTROLLER)
-    outputs, dx, grad = _laws(t, x, u, P)
+    outputs, dx, grad, tx_ok = _laws(t, x, u, P)
 
     # forward Euler; the literal variant latches sign(grad) when the step track ends
     x_next = x + h * dx
     age = x[_I_AGE]  # time since initialisation: the start time need not be 0
     crossing = ca.logic_and(age < P["direction_time"], age + h >= P["direction_time"])
     latched = ca.if_else(crossing, ca.sign(grad), x[_I_DIR])
-    x_next = ca.vertcat(x_next[0:_I_DIR.start], latched, x_next[_I_AGE])
+    x_next = ca.vertcat(x_next[0:_I_DIR.start], latched, x_next[_I_AGE],
+                        transmit_held_next(tx_ok, x[_I_TX], h, P))
 
     w0 = nn.initial_weights()
-    x0 = ca.vertcat(ca.DM(w0), u[6], ca.DM.zeros(2), P["ref_az"], P["ref_el"], ca.DM.zeros(3))
+    x0 = ca.vertcat(ca.DM(w0), u[6], ca.DM.zeros(2), P["ref_az"], P["ref_el"], ca.DM.zeros(4))
 
     states = tuple(Variable(f"x{i}", "1", "Internal state (weights, scan, reference).")
                    for i in range(N_STATE))

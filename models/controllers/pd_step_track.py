@@ -16,15 +16,17 @@ import casadi as ca
 from ..block import Block, Variable
 from ..parameters import PD_STEP_TRACK
 from .common import (CONTROLLER_INPUTS, TX_ENABLE, controller_symbols, filtered_error,
-                     saturate, split_inputs, torque_outputs, transmit_enable)
+                     saturate, split_inputs, torque_outputs, transmit_conditions,
+                     transmit_enable, transmit_held_next)
 from .reference import joint_reference
 
 __all__ = ["pd_step_track_block", "MAX_STEP"]
 
 MAX_STEP = 1e-3
 
-# state: look offset (xel, el) | step sizes (xel, el) | directions | axis | timer | rf before
-_N_STATE = 9
+# state: look offset (xel, el) | step sizes | directions | axis | timer | rf before |
+# time the transmit conditions have held
+_N_STATE = 10
 
 _DIAGNOSTICS = (
     Variable("offset_xel", "rad", "Step-track offset of the look direction, "
@@ -49,9 +51,10 @@ def pd_step_track_block() -> Block:
 
     qd, dqd, _ = joint_reference(t, _look(x, P), s["attitude"], s["w"], s["dw"])
     e, _, r, kv, _ = filtered_error(qd, dqd, s, P)
+    tx_ok = transmit_conditions(s["rf"], e, P)
     tau = saturate(kv * r + s["tau_ext"], P["tau_max"])
     output = ca.Function("output", [t, x, u, p],
-                         [ca.vertcat(tau, qd, transmit_enable(s["rf"], e, P), x[0:4], x[6])],
+                         [ca.vertcat(tau, qd, transmit_enable(tx_ok, x[9], P), x[0:4], x[6])],
                          ["t", "x", "u", "p"], ["y"])
 
     # -- the step-track state machine, advanced once per step -----------------------
@@ -71,19 +74,22 @@ def pd_step_track_block() -> Block:
     offset_new = offset + moving * dir_new * step_new
     x_decided = ca.vertcat(offset_new, step_new, dir_new, axis_new, 0.0, s["rf"])
     x_waiting = ca.vertcat(x[0:7], timer_next, rf_before)
-    step_fn = ca.Function("step", [t, x, u, p, h], [ca.if_else(decide, x_decided, x_waiting)],
-                          ["t", "x", "u", "p", "h"], ["x_next"])
+    x_next = ca.vertcat(ca.if_else(decide, x_decided, x_waiting),
+                        transmit_held_next(tx_ok, x[9], h, P))
+    step_fn = ca.Function("step", [t, x, u, p, h], [x_next], ["t", "x", "u", "p", "h"],
+                          ["x_next"])
 
     # first move at start: a step on cross-elevation, judged after one dwell
     first = P["step_initial"] * (P["rf_enable"] > 0.5)
-    x0 = ca.vertcat(first, 0, P["step_initial"], P["step_initial"], 1, 1, 0, 0, u[6])
+    x0 = ca.vertcat(first, 0, P["step_initial"], P["step_initial"], 1, 1, 0, 0, u[6], 0)
     states = tuple(Variable(n, un, d) for n, un, d in (
         ("x_offset_xel", "rad", "Look offset, cross-elevation."),
         ("x_offset_el", "rad", "Look offset, elevation."),
         ("x_step_xel", "rad", "Step, cross-elevation."), ("x_step_el", "rad", "Step, elevation."),
         ("x_dir_xel", "1", "Direction, cross-elevation."), ("x_dir_el", "1", "Direction, elevation."),
         ("x_axis", "1", "Axis just moved."), ("x_timer", "s", "Time since the last move."),
-        ("x_rf_before", "V", "Beacon level before the last move.")))
+        ("x_rf_before", "V", "Beacon level before the last move."),
+        ("x_tx_held", "s", "Time the transmit conditions have held.")))
     return Block(
         name="PdStepTrack",
         description=("Classical SOTM control: PD position loop on the IK reference plus a "
