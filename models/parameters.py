@@ -212,7 +212,7 @@ NN_CONTROLLER = CONTROLLER_COMMON + (
              "sqrt(rf_max eRF) d, scaled to the loop stiffness (Kv + Kz(|Z| + Zm)) lambda.",
              8.0, 0.0, 1e6),
     _angle("scan_radius", "Conical-scan radius far from the peak.", 0.05, 0.0, 1.0),
-    _angle("scan_radius_min", "Conical-scan radius on the peak.", 0.01, 0.0, 1.0),
+    _angle("scan_radius_min", "Conical-scan radius on the peak.", 0.02, 0.0, 1.0),
     Variable("scan_frequency", "rad/s", "Conical-scan angular frequency.", 25.0, 0.1, 500.0),
     Variable("scan_tau", "s", "Time constant of the scan demodulator.", 0.1, 1e-3, 10.0),
     Variable("direction_time", "s", "Literal variant: step-track time after which the "

@@ -79,10 +79,13 @@ def _laws(t, x, u, P):
     weights, rf_mean = x[0:nn.N_WEIGHTS], x[_I_MEAN]
     grad, look, dir_latched, age = x[_I_GRAD], x[_I_LOOK], x[_I_DIR], x[_I_AGE]
     e_rf = P["rf_max"] - s["rf"]
+    # the push and the scan radius use the level averaged over the scan (the rf mean the
+    # demodulator keeps): raw beacon noise would push the antenna about at random
+    e_rf_mean = P["rf_max"] - rf_mean
 
     # conical scan: full circle in the literal variant until the directions latch;
     # in the default variant it shrinks toward the peak
-    shrink = ca.fmin(ca.fmax(e_rf, 0) / SCAN_SHRINK_LEVEL, 1)
+    shrink = ca.fmin(ca.fmax(e_rf_mean, 0) / SCAN_SHRINK_LEVEL, 1)
     radius_default = P["scan_radius_min"] + (P["scan_radius"] - P["scan_radius_min"]) * shrink
     scanning = ca.if_else(literal, age < P["direction_time"], 1) * (P["rf_enable"] > 0.5)
     # the scan fades in over 0.1 s so that it starts without a jump in dq_d
@@ -111,7 +114,7 @@ def _laws(t, x, u, P):
     # sqrt(rf_max eRF) grows linearly with the distance to a (locally Gaussian) peak,
     # so the push is proportional to the distance: no push-through, no dead zone
     gain_level = ca.if_else(literal, P["K_rf"] * ca.fabs(s["rf"]),
-                            P["K_rf_scaled"] * ca.sqrt(P["rf_max"] * ca.fmax(e_rf, 0)))
+                            P["K_rf_scaled"] * ca.sqrt(P["rf_max"] * ca.fmax(e_rf_mean, 0)))
     settle = PUSH_DELAY * P["scan_tau"]
     ramp = ca.if_else(literal, 1, ca.fmin(ca.fmax((age - settle) / settle, 0), 1))
     v_rf = -z_norm * gain_level * d_joint * beacon_on * ramp
