@@ -143,7 +143,11 @@ def siso_margins(L, omega=None) -> Margins:
         bw = float(control.bandwidth(T))
     except Exception:  # no -3 dB point (e.g. T flat to the end of the grid)
         bw = float("nan")
-    dm, dgm, dpm = control.disk_margins(L, omega, skew=0.0)
+    # the balanced disk margin is 1 / max |S - 1/2|: grid it densely around that peak,
+    # which is sharp on lightly damped loops (a coarse grid overstates the margin)
+    _, w_dm = _peak(S - 0.5, omega)
+    omega_dm = np.union1d(omega, w_dm * np.logspace(-0.02, 0.02, 401))
+    dm, dgm, dpm = control.disk_margins(L, omega_dm, skew=0.0)
     return Margins(
         gain_margin_db=float(20 * np.log10(gm)) if np.isfinite(gm) else float("inf"),
         phase_margin_deg=float(pm), crossover_rad_s=float(wgc),

@@ -59,7 +59,20 @@ def test_pd_on_inertia_margins_match_closed_form(J, b, Kv, lam):
     assert m.bandwidth_rad_s == pytest.approx(bw, rel=1e-4)
     assert m.ms == pytest.approx(ms, rel=1e-5)
     assert math.isinf(m.gain_margin_db)  # phase stays above -180 deg: no phase crossover
-    assert m.disk_margin > 0
+    # balanced disk margin (skew 0): alpha = 1 / max |S - 1/2|, on a fine grid here
+    w = np.logspace(-3, 5, 200001)
+    s_ = 1j * w
+    S = 1 / (1 + Kv * (s_ + lam) / (J * s_ ** 2 + b * s_))
+    assert m.disk_margin == pytest.approx(1 / np.abs(S - 0.5).max(), rel=1e-3)
+
+
+def test_mimo_disk_margin_is_below_every_loop_at_a_time_margin():
+    """The MIMO perturbation set contains each single-loop one, so its margin is <=."""
+    pytest.importorskip("slycot")
+    la = analyze_loops()
+    assert la.mimo_disk_margin is not None, la.notes
+    siso = [a.margins.disk_margin for a in la.axes]
+    assert 0.5 < la.mimo_disk_margin <= min(siso) + 1e-9
 
 
 def _second_order_matrices(q, p):
