@@ -146,7 +146,8 @@ def siso_margins(L, omega=None) -> Margins:
     # the balanced disk margin is 1 / max |S - 1/2|: grid it densely around that peak,
     # which is sharp on lightly damped loops (a coarse grid overstates the margin)
     _, w_dm = _peak(S - 0.5, omega)
-    omega_dm = np.union1d(omega, w_dm * np.logspace(-0.02, 0.02, 401))
+    band = w_dm * np.logspace(-0.02, 0.02, 401) if np.isfinite(w_dm) else np.empty(0)
+    omega_dm = np.union1d(omega, band[(band >= omega[0]) & (band <= omega[-1])])
     dm, dgm, dpm = control.disk_margins(L, omega_dm, skew=0.0)
     return Margins(
         gain_margin_db=float(20 * np.log10(gm)) if np.isfinite(gm) else float("inf"),
