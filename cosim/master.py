@@ -278,16 +278,22 @@ class Master:
         return self._call(name, f"fmi2Get{t_} ({var.name})", t,
                           lambda: getter([var.valueReference])[0])
 
-    def _propagate(self, t):
-        """One pass of ``init_sequence``: connected values consistent at ``t``."""
-        values = {}
-        for item in self.system.init_sequence:
-            if item[0] == "get":
-                _, comp, var = item
-                values[(comp, var)] = self._get(comp, self.system.components[comp].variable(var), t)
-            else:
-                c = item[1]
-                self._set(c.dst, c.dst_var, values[(c.src, c.src_var.name)], t)
+    def _propagate(self, t, passes: int = 1):
+        """Passes of ``init_sequence`` (until nothing changes): connected values
+        consistent at ``t``."""
+        previous = None
+        for _ in range(passes):
+            values = {}
+            for item in self.system.init_sequence:
+                if item[0] == "get":
+                    _, comp, var = item
+                    values[(comp, var)] = self._get(comp, self.system.components[comp].variable(var), t)
+                else:
+                    c = item[1]
+                    self._set(c.dst, c.dst_var, values[(c.src, c.src_var.name)], t)
+            if values == previous:
+                break
+            previous = values
 
     def _initialise(self):
         t0 = self.system.experiment.start
@@ -298,7 +304,7 @@ class Master:
         for name in self._names:
             self._call(name, "fmi2EnterInitializationMode", t0,
                        self._fmus[name].enterInitializationMode)
-        self._propagate(t0)
+        self._propagate(t0, self.system.init_passes)
         for name in self._names:
             self._call(name, "fmi2ExitInitializationMode", t0,
                        self._fmus[name].exitInitializationMode)

@@ -30,6 +30,10 @@ TYPES = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolea
 _DESCRIPTIONS: dict = {}
 
 
+#: Fixed-point passes of the initialisation sequence when InitialUnknowns form a cycle.
+INIT_PASSES_CYCLIC = 20
+
+
 def read_description(path: Path):
     """The modelDescription of an FMU (cached by path and mtime), checked to be FMI 2.0 CS."""
     return read_fmu(path)[0]
@@ -126,11 +130,20 @@ class Component:
     def __post_init__(self):
         self._vars = {v.name: v for v in self.md.modelVariables}
         inputs = [v.name for v in self.md.modelVariables if v.causality == "input"]
-        for unknown in self.md.outputs:
+
+        def input_deps(unknown):
             deps = unknown.dependencies
             # FMI 2.0: no dependencies attribute means "depends on all knowns"
-            names = inputs if deps is None else [d.name for d in deps if d.causality == "input"]
-            self.feedthrough[unknown.variable.name] = names
+            return inputs if deps is None else [d.name for d in deps if d.causality == "input"]
+
+        for unknown in self.md.outputs:
+            self.feedthrough[unknown.variable.name] = input_deps(unknown)
+        # In initialisation mode an output may also depend on inputs through the initial
+        # state (ModelStructure/InitialUnknowns): the init order must honour those too.
+        self.init_feedthrough = dict(self.feedthrough)
+        for unknown in self.md.initialUnknowns:
+            if unknown.variable.causality == "output":
+                self.init_feedthrough[unknown.variable.name] = input_deps(unknown)
 
     def outputs(self) -> list:
         return [v for v in self.md.modelVariables if v.causality == "output"]
@@ -169,11 +182,16 @@ class System:
     order : list of str
         Gauss-Seidel component order (topological over undelayed connections).
     init_sequence : list of tuple
-        ``("get", comp, var)`` / ``("set", Connection)`` in direct-feedthrough
-        dependency order: evaluating it once makes all connected values consistent.
+        ``("get", comp, var)`` / ``("set", Connection)`` in dependency order at
+        initialisation (direct feedthrough and InitialUnknowns): evaluating it once
+        makes all connected values consistent.
     record : list of (str, ModelVariable)
     record_every : int
         Base steps per recorded row.
+    init_passes : int
+        Passes of ``init_sequence`` in initialisation mode: 1, or up to
+        ``INIT_PASSES_CYCLIC`` (until nothing changes) when the initial dependencies
+        form a cycle.
     """
 
     scenario: Scenario
@@ -184,6 +202,7 @@ class System:
     init_sequence: list
     record: list
     record_every: int
+    init_passes: int = 1
 
     @property
     def experiment(self):
@@ -260,9 +279,11 @@ def _expand(scenario: Scenario, comps: dict) -> list[Connection]:
     return out
 
 
-def _variable_graph(comps: dict, conns: list) -> tuple[list, dict]:
+def _variable_graph(comps: dict, conns: list, dependencies: str = "feedthrough"
+                    ) -> tuple[list, dict]:
     """Nodes ``(comp, var, kind)`` and edges output->input (undelayed) and input->output
-    (declared direct feedthrough)."""
+    (the component's ``dependencies`` attribute: ``"feedthrough"`` for stepping,
+    ``"init_feedthrough"`` for initialisation)."""
     nodes, edges = [], {}
 
     def add(n):
@@ -279,7 +300,7 @@ def _variable_graph(comps: dict, conns: list) -> tuple[list, dict]:
     for n in list(nodes):
         comp, var, kind = n
         if kind == "in":
-            for y, deps in comps[comp].feedthrough.items():
+            for y, deps in getattr(comps[comp], dependencies).items():
                 if var in deps and (comp, y, "out") in edges:
                     edges[n].append((comp, y, "out"))
     return nodes, edges
@@ -377,6 +398,13 @@ def bind(scenario: Scenario, case: str | None = None, fmu_paths: dict | None = N
     cycle = find_cycle(nodes, edges)
     if cycle:
         raise AlgebraicLoopError([f"{c}.{v}" for c, v, _ in cycle])
+    # Initialisation order: also through InitialUnknowns. Acyclic, one pass in that order
+    # makes every connected value consistent; a cycle there (outputs whose initial value
+    # reads inputs around a loop) is solved by repeating the pass to a fixed point.
+    init_nodes, init_edges = _variable_graph(comps, conns, "init_feedthrough")
+    init_cyclic = find_cycle(init_nodes, init_edges) is not None
+    if not init_cyclic:
+        nodes, edges = init_nodes, init_edges
     seq = []
     by_dst = {(c.dst, c.dst_var.name): c for c in conns if not c.delay}
     for comp, var, kind in topological_sort(nodes, edges):
@@ -397,4 +425,5 @@ def bind(scenario: Scenario, case: str | None = None, fmu_paths: dict | None = N
         raise ScenarioError(f"record.interval ({interval:g} s) must be a whole multiple of "
                             f"experiment.step ({ex.step:g} s)")
     return System(scenario, the_case, comps, conns, order, seq,
-                  _record_list(scenario, comps), every)
+                  _record_list(scenario, comps), every,
+                  INIT_PASSES_CYCLIC if init_cyclic else 1)

@@ -11,7 +11,7 @@ from models.catalog import BLOCKS
 from tests import toy_blocks
 
 TOY_BLOCKS = {"FirstOrderLag": toy_blocks.first_order_lag, "Gain": toy_blocks.gain,
-              "SineSource": toy_blocks.sine_source}
+              "SineSource": toy_blocks.sine_source, "Hold": toy_blocks.hold}
 FMU_FACTORIES = {**TOY_BLOCKS, **BLOCKS}
 
 

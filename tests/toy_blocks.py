@@ -63,3 +63,23 @@ def sine_source(name: str = "SineSource") -> Block:
          Variable("w", "rad/s", "Angular frequency.", 1.0, 0.0, 1e6)),
         (Variable("y", "1", "A sin(w t).", 0.0),),
         lambda t, P: P["A"] * ca.sin(P["w"] * t))
+
+
+def hold(name: str = "Hold") -> Block:
+    """``y = x`` with ``x0 = u``, held: the output depends on the input only through the
+    initial state (InitialUnknowns, not Outputs) - the case initialisation must order."""
+    t, h = ca.SX.sym("t"), ca.SX.sym("h")
+    x, u = ca.SX.sym("x", 1), ca.SX.sym("u", 1)
+    p = ca.SX.sym("p", 0)
+    return Block(
+        name=name,
+        description="Sample-and-hold of the input at initialisation.",
+        parameters=(),
+        inputs=(Variable("u", "1", "Input, read at initialisation only.", 0.0),),
+        outputs=(Variable("y", "1", "The input as it was at initialisation.", 0.0),),
+        states=(Variable("x", "1", "Held value.", 0.0),),
+        init=ca.Function("init", [t, u, p], [u]),
+        step=ca.Function("step", [t, x, u, p, h], [x]),
+        output=ca.Function("output", [t, x, u, p], [x]),
+        max_step=1.0,
+    )
