@@ -54,7 +54,10 @@ def gain_db(theta, P):
     wavelength = SPEED_OF_LIGHT / P["frequency"]
     hpbw = P["beamwidth_factor"] * wavelength / P["diameter"]
     gaussian = -12.0 * (theta / hpbw) ** 2
-    u = ca.fmin(math.pi * P["diameter"] * ca.sin(theta) / wavelength, AIRY_LAST_U)
+    # sin(theta) falls again past 90 deg: clamp there so the back of the dish stays
+    # beyond the second null instead of mirroring the main lobe
+    u = ca.fmin(math.pi * P["diameter"] * ca.sin(ca.fmin(theta, math.pi / 2)) / wavelength,
+                AIRY_LAST_U)
     airy = 10.0 * ca.log10(ca.fmax(airy_amplitude(u) ** 2, 10 ** (_GAIN_FLOOR_DB / 10)))
     return ca.if_else(P["pattern"] >= 0.5, airy, gaussian)
 

@@ -81,6 +81,18 @@ def test_airy_hpbw_is_uniform_aperture_limit(block):
     assert 2 * theta_half / (LAMBDA / 1.0) / DEG == pytest.approx(58.9, abs=0.1)
 
 
+@pytest.mark.parametrize("pattern", [0, 1])
+@pytest.mark.parametrize("err_deg", [30.0, 90.0, 120.0, 179.0, 180.0])
+def test_far_off_boresight_there_is_no_signal(block, pattern, err_deg):
+    """Behind the dish, too: the Airy argument must not fold back with sin(theta)."""
+    los = -np.array(kin.unit_vector(SAT_AZ, SAT_EL)).ravel() if err_deg == 180.0 \
+        else los_at(err_deg * DEG)
+    p = params(pattern=pattern)
+    rf, pe = block.outputs_at(0.0, block.initial_state(0.0, los, p), los, p)
+    assert rf == 0.0
+    assert pe == pytest.approx(err_deg * DEG, abs=1e-9)
+
+
 def test_output_clamped_to_receiver_range(block):
     rf, _ = rf_at(block, 5 * DEG, params())  # -98 dB: far below the 20 dB range
     assert rf == 0.0
