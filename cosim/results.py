@@ -17,11 +17,44 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["atomic_write", "write_run", "write_summary", "read_results", "run_metadata",
+__all__ = ["atomic_path", "atomic_write", "write_run", "write_summary", "read_results", "run_metadata",
            "FORMATS", "META_KEY"]
 
 FORMATS = ("parquet", "csv")
 META_KEY = b"cosim"
+
+
+@contextlib.contextmanager
+def atomic_path(path):
+    """Yield a temporary path beside ``path`` to write; on success fsync it and rename it
+    over ``path`` (readers see the old file or the new one, never half of one).
+
+    For writers that take a file name (pyarrow, matplotlib); :func:`atomic_write`
+    gives a file object instead.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; results are for sharing
+    try:
+        yield Path(tmp)
+        fd = os.open(tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    with contextlib.suppress(OSError):  # make the rename itself durable
+        dfd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(dfd)
+        finally:
+            os.close(dfd)
 
 
 @contextlib.contextmanager
@@ -34,26 +67,8 @@ def atomic_write(path, mode: str = "wb"):
         Final file name.
     mode : {"wb", "w"}
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; results are for sharing
-    try:
-        with os.fdopen(fd, mode) as f:
-            yield f
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    with contextlib.suppress(OSError):  # make the rename itself durable
-        dfd = os.open(path.parent, os.O_RDONLY)
-        try:
-            os.fsync(dfd)
-        finally:
-            os.close(dfd)
+    with atomic_path(path) as tmp, open(tmp, mode) as f:
+        yield f
 
 
 def _umask() -> int:

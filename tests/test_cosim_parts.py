@@ -248,3 +248,15 @@ def test_metric_by_module_path(monkeypatch):
     assert out["max.a.y"] == 3.0
     with pytest.raises(ScenarioError, match="no_such"):
         metrics.get("cosim.metrics:no_such")
+
+
+def test_result_files_are_shareable_not_private(tmp_path):
+    """mkstemp makes 0600; results (and sweep parts) follow the umask like any file."""
+    import os
+    from cosim.results import atomic_path
+    with atomic_path(tmp_path / "x.bin") as tmp:
+        tmp.write_bytes(b"1")
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (tmp_path / "x.bin").stat().st_mode & 0o777 == 0o666 & ~umask
+    assert [p.name for p in tmp_path.iterdir()] == ["x.bin"]

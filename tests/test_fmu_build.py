@@ -130,3 +130,11 @@ def test_rebuild_from_the_sources_in_the_fmu(built_fmus):
 def test_largest_fmu_compiles_in_under_10_s(tmp_path, fmu_blocks):
     result = fb.build(fmu_blocks["SotmGimbal"], tmp_path, force=True)
     assert result.built and result.compile_seconds < 10
+
+
+def test_built_fmu_follows_the_umask(built_fmus):
+    """Shared FMU folders (SOTM_COSIM_FMU_DIR on a cluster) need readable FMUs."""
+    import os
+    umask = os.umask(0)
+    os.umask(umask)
+    assert built_fmus["Gain"].stat().st_mode & 0o777 == 0o666 & ~umask

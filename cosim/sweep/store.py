@@ -14,13 +14,12 @@ file, ignored). ``--resume`` skips the samples whose part exists and reads.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import pandas as pd
 
 from ..errors import ScenarioError
+from ..results import atomic_path
 
 __all__ = ["SweepStore", "atomic_write"]
 
@@ -28,18 +27,11 @@ _PART = "sample_{:06d}.parquet"
 
 
 def atomic_write(path: Path, write) -> Path:
-    """Call ``write(tmp_path)`` then rename the temporary file over ``path``."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
+    """Call ``write(tmp_path)`` and put the file in place atomically (see
+    :func:`cosim.results.atomic_path`: fsync'd, shareable permissions)."""
+    with atomic_path(path) as tmp:
         write(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    return Path(path)
 
 
 class SweepStore:
