@@ -57,6 +57,9 @@ def pointing(data, info) -> dict:
         "max_error_after_acquire_deg": (float(err[t >= t_acq].max())
                                         if t_acq is not None else None),
         "peak_torque_Nm": float(np.abs(data[taus].to_numpy()).max()) if taus else None,
+        # unlike the maximum after acquisition (< 0.2 deg by definition) this can be
+        # anything: the worst error once the run has had half its time to settle
+        "peak_error_second_half_deg": float(err[t >= (t[0] + t[-1]) / 2].max()),
     }
     if "gimbal.az_eq" in data:
         out["start_az_deg"] = float(np.degrees(data["gimbal.az_eq"].iloc[0]))

@@ -198,3 +198,48 @@ def test_tx_mutes_at_once_and_returns_after_the_hold_time(factory):
     assert tx[:100].max() == 0 and tx[100:200].min() == 1   # on after exactly 100 ms
     assert tx[200] == 0                                     # muted in the same sample
     assert tx[201:301].max() == 0 and tx[301:].min() == 1   # the hold starts again
+
+
+def test_conical_scan_demodulator_recovers_the_gradient_direction():
+    """rf = RF0 + a (g_xel cos wt + g_el sin wt): grad converges to the direction of g."""
+    from models.controllers.scan import demodulator_derivatives, unit_direction
+    t, rf, mean = ca.SX.sym("t"), ca.SX.sym("rf"), ca.SX.sym("m")
+    grad = ca.SX.sym("g", 2)
+    dm, dg = demodulator_derivatives(t, rf, mean, grad, 25.0, 0.1)
+    f = ca.Function("f", [t, rf, mean, grad], [dm, dg, unit_direction(grad)])
+    g = np.array([0.6, -0.8])
+    h, m, gr = 1e-3, 9.5, np.zeros(2)
+    period = int(round(2 * np.pi / 25 / h))
+    tail = []
+    for k in range(3000):
+        tk = k * h
+        level = 9.5 + 0.01 * (g[0] * np.cos(25 * tk) + g[1] * np.sin(25 * tk))
+        d_m, d_g, _ = f(tk, level, m, gr)
+        m, gr = m + h * float(d_m), gr + h * np.array(d_g).ravel()
+        if k >= 3000 - period:
+            tail.append(gr)
+    mean_grad = np.mean(tail, axis=0)  # over one scan period: the 2 w ripple averages out
+    direction = mean_grad / np.linalg.norm(mean_grad)
+    assert np.degrees(np.arccos(np.clip(direction @ g, -1, 1))) < 2.0
+    # magnitude: a |g| through the high-pass's gain at w, 1 / sqrt(1 + (w tau/2)^-2)
+    assert np.linalg.norm(mean_grad) == pytest.approx(0.01 / np.sqrt(1 + 0.8 ** 2), rel=0.05)
+
+
+def test_rf_push_eq21_points_up_the_gradient_with_sqrt_erf_magnitude(nn_block):
+    """Default variant, level vehicle, settled scan: -v_rf = K |Z| sqrt(rf_max eRF) d with
+    d = J (d_xel / cos el, d_el), J = d q_d / d (az, el) = [[1, 0], [0, 0], [0, 1]]."""
+    from models.controllers import nn_controller as ncm
+    el = 0.7
+    p = nn_block.parameter_vector(ref_az=2.8, ref_el=el)
+    names = [v.name for v in nn_block.outputs]
+    for d in ([1.0, 0.0], [0.0, -1.0], [0.6, 0.8]):
+        u = inputs(q=(2.8, 0, el), rf=9.0)
+        x = nn_block.initial_state(0.0, u, p)
+        x[ncm._I_GRAD] = d           # the demodulated direction
+        x[ncm._I_MEAN] = 9.0         # the averaged level: eRF = 1 V
+        x[ncm._I_AGE] = 1.0          # past the push's settling ramp
+        y = nn_block.outputs_at(0.0, x, u, p)
+        z = np.linalg.norm(nn.initial_weights())
+        push = 8.0 * z * np.sqrt(10.0 * 1.0)
+        assert y[names.index("v_rf_az")] == pytest.approx(push * d[0] / np.cos(el), rel=1e-6)
+        assert y[names.index("v_rf_el")] == pytest.approx(push * d[1], rel=1e-6)

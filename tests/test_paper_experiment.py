@@ -57,9 +57,10 @@ def test_starts_are_in_each_quadrant_between_0_3_and_1_deg(paper):
                                   for b in ("still", "moving")])
 def test_nn_controller_meets_the_paper_targets(paper, case):
     m = paper[0][case].metrics
-    assert m["t_acquire_s"] is not None and m["t_acquire_s"] <= 4.0, m
+    assert m["t_acquire_s"] is not None and m["t_acquire_s"] <= 4.0, m  # the target
+    assert m["t_acquire_s"] <= 2.5, m  # guard on what it does today (0.82-1.98 s)
     assert m["final_error_deg"] <= 0.05, m
-    assert m["max_error_after_acquire_deg"] < 0.2
+    assert m["peak_error_second_half_deg"] < 0.1, m  # measured <= 0.049
     assert m["peak_torque_Nm"] < TAU_MAX  # never in the limit (the literal one is)
 
 
@@ -128,7 +129,8 @@ def test_transmission_muted_within_100_ms_of_exceeding_half_a_degree(paper, lite
                     checked += 1
             else:
                 start = None
-        assert tx[0] == 0, name  # every start is off the peak: muted
+        if name.startswith("nn_"):  # on the peak the link is up: muting costs nothing
+            assert tx[t >= t[-1] - 2.0].mean() >= 0.99, name
     assert checked > 100  # the literal runs spend seconds above 0.5 deg
 
 

@@ -27,9 +27,12 @@ def demodulator_derivatives(t, rf, mean, grad, frequency, tau):
     """Derivatives of the level mean (high-pass) and the demodulated gradient.
 
     ``mean`` follows the level with time constant ``tau / 2``; ``grad`` low-passes
-    ``2 (rf - mean) (cos, sin)`` with time constant ``tau``.
+    ``2 (rf - mean) (cos, sin)`` with time constant ``tau``. The high-pass ``rf - mean``
+    leads the scan by ``atan(1 / (w tau / 2))`` (39 deg at 25 rad/s and 0.1 s); the
+    references are advanced by as much, or the direction would come out rotated.
     """
-    phase = frequency * t
+    lead = ca.atan2(1.0, frequency * tau / 2)
+    phase = frequency * t + lead
     ac = rf - mean
     dmean = 2.0 * ac / tau
     dgrad = (2.0 * ac * ca.vertcat(ca.cos(phase), ca.sin(phase)) - grad) / tau
