@@ -129,7 +129,7 @@ def _laws(t, x, u, P):
     # hand the reference over to where the antenna points (default variant only)
     seen = actual_look(s["q"], s["attitude"])
     d_look_ref = (P["handover_rate"] * beacon_on * (1 - literal)
-                  * ca.vertcat(wrap_angle(seen[0] - look[0]), seen[1] - look[1]))
+                  * ca.vertcat(wrap_angle(seen[0] - look_cmd[0]), seen[1] - look_cmd[1]))
     dx = ca.vertcat(d_weights, d_mean, d_grad, d_look_ref, ca.DM.zeros(2), 1, 0)
     tx_ok = transmit_conditions(s["rf"], e, P)
     outputs = ca.vertcat(tau, qd, transmit_enable(tx_ok, x[_I_TX], P), ca.norm_2(r), z_norm,
