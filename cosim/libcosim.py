@@ -9,7 +9,10 @@ steps must be whole nanoseconds. libcosimpy needs the system's ``libtbb12``.
 
 from __future__ import annotations
 
+import tempfile
 import time
+
+from pathlib import Path
 
 import numpy as np
 
@@ -85,11 +88,17 @@ def run_libcosim(system: System, record: bool = True):
     nsteps = round((ex.stop - ex.start) / ex.step)
     exe = CosimExecution.from_step_size(step_ns)
     index, slaves = {}, []
+    # libcosim loads from files: give it the archives as bound, like the master
+    snapshot = tempfile.TemporaryDirectory(prefix="cosim-libcosim-")
     for name in system.order:
         comp = system.components[name]
         if comp.rate != 1:
             raise ValueError("rates are not mapped to libcosim here")
-        slave = CosimLocalSlave(fmu_path=str(comp.path), instance_name=name)
+        path = comp.path
+        if comp.archive:
+            path = Path(snapshot.name) / f"{name}.fmu"
+            path.write_bytes(comp.archive)
+        slave = CosimLocalSlave(fmu_path=str(path), instance_name=name)
         slaves.append(slave)
         index[name] = exe.add_local_slave(slave)
         for vname, value in comp.values.items():
@@ -114,9 +123,11 @@ def run_libcosim(system: System, record: bool = True):
         for cname, v in system.record:
             obs.start_time_series(index[cname], v.valueReference, CosimVariableType.REAL)
     t0 = time.perf_counter()
-    if not exe.simulate_until(nsteps * step_ns):
-        raise RuntimeError("libcosim simulate_until failed")
+    ok = exe.simulate_until(nsteps * step_ns)
     wall = time.perf_counter() - t0
+    snapshot.cleanup()
+    if not ok:
+        raise RuntimeError("libcosim simulate_until failed")
     if not record:
         return None, wall
     cols = {"time": np.arange(nsteps + 1) * step_ns * 1e-9}

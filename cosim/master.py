@@ -247,8 +247,12 @@ class Master:
                          unzipdir=d)
             fmu = FMU2Slave(guid=comp.md.guid, unzipDirectory=d, instanceName=name,
                             modelIdentifier=comp.md.coSimulation.modelIdentifier)
-            self._call(name, "fmi2Instantiate", ex.start,
-                       lambda: fmu.instantiate(callbacks=cb, loggingOn=self.logging_on))
+            try:
+                self._call(name, "fmi2Instantiate", ex.start,
+                           lambda: fmu.instantiate(callbacks=cb, loggingOn=self.logging_on))
+            except SimulationError:
+                fmu.freeLibrary()  # no instance to free, but the library is loaded
+                raise
             self._fmus[name] = fmu
             self._call(name, "fmi2SetupExperiment", ex.start,
                        lambda: fmu.setupExperiment(startTime=ex.start, stopTime=ex.stop))

@@ -165,7 +165,11 @@ def make_client(workers: int | None = None, scheduler: str | None = None):
                            processes=True, dashboard_address=None,
                            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
                            silence_logs=logging.ERROR)
-    return Client(cluster)
+    try:
+        return Client(cluster)
+    except BaseException:
+        cluster.close()  # the workers are processes: do not leave them behind
+        raise
 
 
 def _load(scenario, spec):
