@@ -58,7 +58,7 @@ def test_starts_are_in_each_quadrant_between_0_3_and_1_deg(paper):
 def test_nn_controller_meets_the_paper_targets(paper, case):
     m = paper[0][case].metrics
     assert m["t_acquire_s"] is not None and m["t_acquire_s"] <= 4.0, m  # the target
-    assert m["t_acquire_s"] <= 2.5, m  # guard on what it does today (0.82-1.98 s)
+    assert m["t_acquire_s"] <= 2.5, m  # guard on what it does today (0.78-1.47 s)
     assert m["final_error_deg"] <= 0.05, m
     assert m["peak_error_second_half_deg"] < 0.1, m  # measured <= 0.049
     assert m["peak_torque_Nm"] < TAU_MAX  # never in the limit (the literal one is)
