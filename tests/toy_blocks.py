@@ -66,20 +66,20 @@ def sine_source(name: str = "SineSource") -> Block:
 
 
 def hold(name: str = "Hold") -> Block:
-    """``y = x`` with ``x0 = u``, held: the output depends on the input only through the
+    """``y = k x`` with ``x0 = u``, held: the output depends on the input only through the
     initial state (InitialUnknowns, not Outputs) - the case initialisation must order."""
     t, h = ca.SX.sym("t"), ca.SX.sym("h")
     x, u = ca.SX.sym("x", 1), ca.SX.sym("u", 1)
-    p = ca.SX.sym("p", 0)
+    p = ca.SX.sym("p", 1)
     return Block(
         name=name,
-        description="Sample-and-hold of the input at initialisation.",
-        parameters=(),
-        inputs=(Variable("u", "1", "Input, read at initialisation only.", 0.0),),
+        description="Sample-and-hold of the input at initialisation, times a gain.",
+        parameters=(Variable("k", "1", "Output gain.", 1.0, -1e6, 1e6),),
+        inputs=(Variable("u", "1", "Input, read at initialisation only.", 1.0),),
         outputs=(Variable("y", "1", "The input as it was at initialisation.", 0.0),),
         states=(Variable("x", "1", "Held value.", 0.0),),
         init=ca.Function("init", [t, u, p], [u]),
         step=ca.Function("step", [t, x, u, p, h], [x]),
-        output=ca.Function("output", [t, x, u, p], [x]),
+        output=ca.Function("output", [t, x, u, p], [p[0] * x]),
         max_step=1.0,
     )
