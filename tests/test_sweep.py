@@ -164,3 +164,18 @@ def test_cli_on_an_existing_scheduler(clusters, tmp_path):
                       "--stop-time", "1", "--scheduler", address, "--out", str(out),
                       "--resume", "--no-progress"])
     assert again == 0
+
+
+def test_resume_refuses_when_the_fmus_changed(clusters, paper, tmp_path):
+    """A rebuilt FMU (another GUID) means another model: resuming would mix two."""
+    sc, spec = paper
+    out = tmp_path / "sweep"
+    run_sweep(sc, 2, SEED, spec=spec, stop=STOP, out=out, client=clusters[2], progress=False)
+    manifest = out / "sweep.json"
+    m = json.loads(manifest.read_text())
+    assert set(m["fmus"]) >= {"SotmGimbal", "RfBeacon", "BaseMotion", "NnController"}
+    m["fmus"]["SotmGimbal"] = "{00000000-0000-0000-0000-000000000000}"
+    manifest.write_text(json.dumps(m))
+    with pytest.raises(ScenarioError, match="fmus"):
+        run_sweep(sc, 2, SEED, spec=spec, stop=STOP, out=out, client=clusters[2],
+                  progress=False, resume=True)

@@ -30,6 +30,7 @@ from pathlib import Path
 from ..errors import CosimError, ScenarioError
 from ..runner import as_scenario
 from ..scenario import Case, Scenario
+from ..system import read_description
 from .sampling import Sample, SampleContext, draw
 from .spec import Compliance, SweepSpec, load_sweep
 from .store import SweepStore
@@ -241,7 +242,10 @@ def run_sweep(scenario, samples: int | None = None, seed: int | None = None,
     wanted = sorted(set(range(n) if indices is None else indices) & set(range(n)))
     manifest = {"scenario": sc.name, "source": str(sc.source), "case": ctx.case.name,
                 "stop": sc.experiment.stop, "step": sc.experiment.step, "seed": seed,
-                "sweep": spec.digest()}
+                "sweep": spec.digest(),
+                # the models too: resuming after a rebuild must not mix two versions
+                "fmus": {name: read_description(path).guid
+                         for name, path in sorted(ctx.fmu_paths.items())}}
     store = SweepStore(out, manifest, resume) if out is not None else None
     done = store.done() if store else set()
     todo = [i for i in wanted if i not in done]
