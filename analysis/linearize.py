@@ -30,6 +30,7 @@ import control
 import numpy as np
 
 from models import dynamics as dyn
+from models.block import parameter_values
 from models import kinematics as kin
 from models.gimbal import GIMBAL_INPUTS, GIMBAL_OUTPUTS
 from models.parameters import GIMBAL
@@ -79,13 +80,7 @@ class OperatingPoint:
 
 def parameter_vector(overrides: dict | None = None) -> np.ndarray:
     """GIMBAL parameter vector: start values with named SI overrides."""
-    p = np.array([v.start for v in GIMBAL], dtype=float)
-    index = {v.name: i for i, v in enumerate(GIMBAL)}
-    for k, val in (overrides or {}).items():
-        if k not in index:
-            raise KeyError(f"SotmGimbal has no parameter {k!r}")
-        p[index[k]] = float(val)
-    return p
+    return parameter_values(GIMBAL, overrides, "SotmGimbal")
 
 
 @lru_cache(maxsize=None)

@@ -24,7 +24,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-__all__ = ["Variable", "Block", "source_block", "substeps", "SUBSTEP_TOLERANCE"]
+__all__ = ["Variable", "Block", "source_block", "parameter_values", "substeps",
+           "SUBSTEP_TOLERANCE"]
 
 #: Relative slack in the sub-step count so that H = k * max_step gives k, not k + 1.
 SUBSTEP_TOLERANCE = 1e-9
@@ -81,6 +82,17 @@ class Variable:
         if self.max is not None and value > self.max:
             return False
         return True
+
+
+def parameter_values(variables, overrides=None, owner: str = "block") -> np.ndarray:
+    """Start values of ``variables`` with named overrides (SI); KeyError for unknown names."""
+    p = np.array([v.start for v in variables], dtype=float)
+    index = {v.name: i for i, v in enumerate(variables)}
+    for k, val in (overrides or {}).items():
+        if k not in index:
+            raise KeyError(f"{owner} has no parameter {k!r}")
+        p[index[k]] = float(val)
+    return p
 
 
 def substeps(H: float, max_step: float) -> int:
@@ -171,13 +183,7 @@ class Block:
 
     def parameter_vector(self, **overrides: float) -> np.ndarray:
         """Parameter vector of start values with named overrides (SI units)."""
-        p = self.default_parameters()
-        index = {v.name: i for i, v in enumerate(self.parameters)}
-        for k, val in overrides.items():
-            if k not in index:
-                raise KeyError(f"{self.name} has no parameter {k!r}")
-            p[index[k]] = val
-        return p
+        return parameter_values(self.parameters, overrides, self.name)
 
     # -- numeric reference (what the FMU must reproduce) ---------------------------
 
